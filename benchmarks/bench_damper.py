@@ -1,5 +1,6 @@
 """Damper integrator costs: the paper scenario per simulated second (fast vs reference) and
-the AutoTuningDamper per 1 ms physics step with the fork moving (Python call included).
+the AutoTuningDamper per 1 ms physics step with the fork moving: through its Python call, and
+as the ride's fused step makes it (`advance_buffer` from compiled code).
 
 Each figure is the best of a few repeats (the machine is shared; the best is the least
 disturbed measurement)."""
@@ -9,9 +10,11 @@ from __future__ import annotations
 import math
 import time
 
+import numba
 import numpy as np
 
 from forksim.damper.auto import AutoTuningDamper
+from forksim.damper.integrate import advance_buffer
 from forksim.damper.paper import PaperScenario, run_paper
 from forksim.damper.params import BIKE, PAPER
 
@@ -35,6 +38,14 @@ def _fork_motion(n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
     x = np.clip(x, 0.001, BIKE.piston_stroke_m - 0.001)
     v = np.diff(np.concatenate([[0.03], x])) / dt
     return x, v
+
+
+@numba.njit
+def _compiled_ride(buf, xs, vs, dt, nsub, P, tab):
+    for i in range(xs.shape[0]):
+        if not advance_buffer(buf, dt, xs[i], vs[i], nsub, P, tab):
+            return False
+    return True
 
 
 def run(quick: bool) -> list[dict]:
@@ -74,6 +85,16 @@ def run(quick: bool) -> list[dict]:
         ride()
         t = _best(ride, reps)
         rows.append({"name": f"AutoTuningDamper.advance+force+sens per 1 ms step{label}",
+                     "value": t / n * 1e6, "unit": "us"})
+        buf, P, tab, nsub, _, _ = d.compiled_parts()
+
+        def compiled():
+            d.reset(0.03)
+            assert _compiled_ride(buf, xs, vs, dt, nsub, P, tab)
+
+        compiled()
+        t = _best(compiled, reps)
+        rows.append({"name": f"advance_buffer from compiled code per 1 ms step{label}",
                      "value": t / n * 1e6, "unit": "us"})
     return rows
 

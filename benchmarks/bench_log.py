@@ -77,7 +77,10 @@ def _ride_rows_measured(quick: bool, tmp: pathlib.Path) -> list[dict]:
     best: dict[str, float] = {}
     cpu: dict[str, float] = {}
     result = None
-    for label in ("bare", "logged") * (2 if quick else 3):  # interleaved: both see the same machine state
+    for label in ("bare", "logged") * (2 if quick else 5):  # interleaved: both see the same machine state
+        # a fresh file each time: truncating the last round's 38 MB log costs ~25 ms of kernel time,
+        # the price of replacing a file, not of logging
+        (tmp / "ride.mcap").unlink(missing_ok=True)
         t0, c0 = time.perf_counter(), time.process_time()
         result = run_ride(config, log_path=tmp / "ride.mcap" if label == "logged" else None, progress=False)
         best[label] = min(best.get(label, np.inf), time.perf_counter() - t0)
@@ -86,7 +89,7 @@ def _ride_rows_measured(quick: bool, tmp: pathlib.Path) -> list[dict]:
     rows_us, many_us = _replay_telemetry(result.telemetry, tmp)
     return [
         {"name": "the ride's telemetry re-logged by per-sample write()", "value": rows_us, "unit": "us/step"},
-        {"name": "the ride's telemetry re-logged by write_block() in 500-step blocks", "value": many_us,
+        {"name": "the ride's telemetry re-logged by write_block() in 1000-step passes", "value": many_us,
          "unit": "us/step"},
         {"name": f"default ride {duration:.0f} s without logging: real-time factor",
          "value": duration / best["bare"], "unit": "x"},
@@ -100,7 +103,7 @@ def _ride_rows_measured(quick: bool, tmp: pathlib.Path) -> list[dict]:
 
 
 def _replay_telemetry(telemetry: dict, tmp: pathlib.Path) -> tuple[float, float]:
-    """us per physics step to log a ride's telemetry arrays: per-sample write() vs write_block() blocks."""
+    """us per physics step to log a ride's telemetry arrays: per-sample write() vs write_block() passes."""
     chans = {t: (np.round(c["t_s"] * 1e9).astype(np.int64), np.column_stack([c[f] for f in c if f != "t_s"]),
                  tuple(f for f in c if f != "t_s")) for t, c in telemetry.items()}
     n = max(v[0].size for v in chans.values())
@@ -109,12 +112,12 @@ def _replay_telemetry(telemetry: dict, tmp: pathlib.Path) -> tuple[float, float]
         with RideLogWriter(tmp / f"relog_{mode}.mcap", {}) as w:
             hs = [(w.add_channel(t, f), tn, v) for t, (tn, v, f) in chans.items()]
             t0 = time.perf_counter()
-            for a in range(0, n, 500):
+            for a in range(0, n, 1000):  # as the ride hands rows over (forksim.bike.ride._BLOCK_STEPS)
                 for h, tn, v in hs:
                     if mode == "many":
-                        w.write_block(h, tn[a:a + 500], v[a:a + 500])
+                        w.write_block(h, tn[a:a + 1000], v[a:a + 1000])
                     else:
-                        for i in range(a, min(a + 500, tn.size)):
+                        for i in range(a, min(a + 1000, tn.size)):
                             w.write(h, int(tn[i]), v[i])
             out.append((time.perf_counter() - t0) / n * 1e6)
     return out[0], out[1]

@@ -9,7 +9,8 @@ the price of the damper in the loop (the fork coupling, one damper advance per s
 /damper rows: forksim.bike.forkstep) and of logging every channel at the physics rate. The unlogged
 ride is measured too, to split the two.
 
-Times are CPU time of this process (one core: the simulation is single-threaded), and wall time.
+Times are CPU time of this process (one core: the simulation is single-threaded), and wall time,
+from the configuration to the last step: both the ride and the bare loop include their setup.
 The machine is shared, so each figure is the best of a few interleaved rounds (ride, unlogged
 ride, bare loop, ride, ...): interference only ever adds time.
 """
@@ -28,6 +29,9 @@ from forksim.bike.ride import AERO_CDA_M2, Ride, RideConfig, run_ride
 
 
 def _bare_loop_us(n_steps: int) -> tuple[float, float]:
+    """CPU and wall us per step of the bare loop, its setup included as the ride's is (model,
+    terrain and tyre built from the config, telemetry rows allocated)."""
+    c0, w0 = time.process_time(), time.perf_counter()
     cfg = RideConfig()
     # Native linear fork: the air spring's rate near sag (~9 kN/m) and the passive linear damper's rate.
     ride = Ride(cfg, native_fork=(9000.0, 1200.0))
@@ -35,7 +39,6 @@ def _bare_loop_us(n_steps: int) -> tuple[float, float]:
     kt = np.zeros((n_steps, kn.N_KCOLS))
     args = ride.kernel_args(kt)
     pre, step1, step2 = kn.pre_step, mujoco.mj_step1, mujoco.mj_step2
-    c0, w0 = time.process_time(), time.perf_counter()
     for n in range(n_steps):
         step1(m, d)
         if pre(n, *args) != kn.OK:
@@ -54,7 +57,7 @@ def _ride_cpu(cfg: RideConfig, logged: bool) -> tuple[float, float]:
 
 def run(quick: bool) -> list[dict]:
     duration = 10.0 if quick else RideConfig().duration_s
-    rounds = 2 if quick else 3
+    rounds = 2 if quick else 5
     run_ride(RideConfig(duration_s=0.2), progress=False)  # load the compiled kernels once
     cfg = RideConfig(duration_s=duration)
     n = cfg.n_steps
@@ -72,7 +75,8 @@ def run(quick: bool) -> list[dict]:
         {"name": "default ride: real-time factor (wall, includes setup)", "value": duration / wall, "unit": "x"},
         {"name": "default ride: CPU per physics step (incl. setup)", "value": ride_us, "unit": "us"},
         {"name": "default ride without the log: CPU per physics step", "value": nolog_us, "unit": "us"},
-        {"name": "bare MuJoCo loop, native linear fork + tyre/rider kernel: CPU per step", "value": bare_us,
+        {"name": "bare MuJoCo loop, native linear fork + tyre/rider kernel: CPU per step (incl. setup)",
+         "value": bare_us,
          "unit": "us"},
         {"name": "bare loop: real-time factor (CPU)", "value": 1e6 * cfg.dt_s / bare_us, "unit": "x"},
         {"name": "ride cost / bare loop (target <= 1.5)", "value": ride_us / bare_us, "unit": "x"},

@@ -23,6 +23,15 @@ def test_fused_ride_equals_the_coupled_ride(fork, spring):
     assert np.ptp(fused.telemetry["/fork"]["travel_m"]) > 0.03
 
 
+def test_fused_ride_logs_the_same_file(tmp_path):
+    # The compiled step also captures the log's body poses: the whole MCAP file, /tf included,
+    # is the one the Python capture of the coupled ride writes.
+    cfg = RideConfig(terrain="square-edges", start_x_m=64.0, duration_s=1.2, speed_m_s=6.0)
+    run_ride(cfg, progress=False, log_path=tmp_path / "fused.mcap")
+    run_ride(cfg, progress=False, log_path=tmp_path / "coupled.mcap", fuse=False)
+    assert (tmp_path / "fused.mcap").read_bytes() == (tmp_path / "coupled.mcap").read_bytes()
+
+
 @pytest.mark.parametrize("x", [0.0, 0.03, 0.07, 0.119])
 def test_compiled_springs_are_the_fork_springs(x):
     ride = Ride(RideConfig(terrain="flat", duration_s=0.01))

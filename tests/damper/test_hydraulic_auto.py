@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from forksim.damper.auto import AutoTuningDamper
+from forksim.damper.integrate import BUF_SIZE, BUF_WORK, advance_buffer
 from forksim.damper.params import BIKE
 from forksim.damper.protocol import Damper
 from forksim.errors import SimulationDiverged
@@ -118,12 +119,16 @@ def test_damping_is_digressive_above_lockout():
 
 
 def test_same_inputs_give_identical_states():
+    """Also with the step's workspace (the tail of the buffer) full of NaN at the start:
+    every scratch value is written before it is read."""
     rng = np.random.default_rng(7)
     rates = 0.8 * rng.standard_normal(400)
 
-    def run():
+    def run(poison):
         d = AutoTuningDamper()
         d.reset(0.04)
+        if poison:
+            d._buf[BUF_WORK:] = np.nan
         x, out = 0.04, []
         for r in rates:
             x = min(max(x + r * DT, 0.0), 0.15)
@@ -131,7 +136,17 @@ def test_same_inputs_give_identical_states():
             out.append(np.concatenate([d.state(), [d.force_n(), d.rate_sensitivity_n_s_m()]]))
         return np.array(out)
 
-    np.testing.assert_array_equal(run(), run())
+    first = run(False)
+    np.testing.assert_array_equal(first, run(False))
+    np.testing.assert_array_equal(first, run(True))
+
+
+def test_advance_buffer_refuses_a_buffer_without_its_workspace():
+    d = AutoTuningDamper()
+    buf, P, tab, nsub, _, _ = d.compiled_parts()
+    assert len(buf) == BUF_SIZE
+    with pytest.raises(ValueError, match="BUF_SIZE"):
+        advance_buffer(buf[:BUF_WORK].copy(), DT, 0.03, 0.0, nsub, P, tab)
 
 
 def test_travel_beyond_stroke_is_refused():

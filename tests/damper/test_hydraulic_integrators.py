@@ -87,3 +87,97 @@ def test_analytic_newton_matrix_matches_central_differences(cavitation, prescrib
         assert np.all(err <= 1e-4 * big + 1e-6), np.unravel_index(np.argmax(err - 1e-4 * big), err.shape)
         checked += 1
     assert checked == 8
+
+
+def _arrow_case(case):
+    """(damper, state, rate) at a state the prescribed-mode solve meets: the damper moved
+    through a short stroke at the case's rate (the rate it keeps for the next step)."""
+    kw, x0, rate, n = {"rest": ({}, 0.03, 0.0, 0), "compressing_qr_open": ({}, 0.05, 2.0, 10),
+                       "rebound": ({}, 0.06, -0.5, 10), "qr_valves_off": ({"qr_valves": False}, 0.05, 2.0, 10),
+                       "cavitating": ({}, 0.05, -2.0, 15),
+                       "literal_model": ({"cavitation": False}, 0.05, 1.0, 10)}[case]
+    d = AutoTuningDamper(**kw)
+    d.reset(x0)
+    x = x0
+    for _ in range(n):
+        x += rate * 1e-3
+        d.advance(1e-3, x, rate)
+    return d, d.full_state, rate
+
+
+@pytest.mark.parametrize("case", ["rest", "compressing_qr_open", "rebound", "qr_valves_off", "cavitating",
+                                  "literal_model"])
+def test_structured_prescribed_solve_matches_dense_lu(case):
+    """Prescribed mode's structured (arrow) solve against the dense LU with partial pivoting,
+    on the Newton matrix of the next step from a real state, for the Newton right-hand side
+    (-residual at the predictor) and the rate-sensitivity ones (IFT, chained over two substeps).
+
+    The dense LU is run on the matrix in the states' natural scales (model.STATE_SCALE): on the
+    raw matrix (condition ~1e14-1e18) its own error is ~1e-9 relative, far above the structured
+    solve's (which eliminates within blocks of like units), so the raw one is checked at 1e-6."""
+    from forksim.damper import integrate as I
+
+    d, y, rate = _arrow_case(case)
+    P, tab, s, n, dt = d._P, d._tab, I._SCALE, 16, 1e-3
+    s_ = dict(zip(d.state_names, d.state()))
+    if case == "compressing_qr_open":
+        assert s_["qr_open"] == 1.0 and s_["p_l_pa"] > s_["p_u_pa"]
+    if case == "rebound":
+        assert s_["p_u_pa"] > s_["p_l_pa"] and s_["q3_m3_s"] > 0.0
+    if case == "cavitating":
+        assert s_["p_l_pa"] < d.params.vapour_pressure_pa + d.params.cavitation_knee_pa
+    zold = np.empty(n)
+    I.to_solver(y, P, zold)
+    zs = zold.copy()
+    zs[0], zs[1] = y[0] + rate * dt, rate
+    yt, f, g = np.empty(n), np.empty(n), np.empty(n)
+    assert I._residual(zs, zold, dt, True, 0.0, P, tab, yt, f, g)
+    jac = np.empty((n, n))
+    I.jacobian_analytic(zs, dt, True, P, tab, jac)
+    assert np.all(jac[~I.ARROW_PATTERN] == 0.0)          # the structure the solve relies on
+    if case == "qr_valves_off":
+        for ix in (8, 10):                               # cb, rb: identity rows, no coupling
+            assert np.array_equal(jac[ix:ix + 2], np.eye(n)[ix:ix + 2])
+            assert np.all(jac[:, ix] == np.eye(n)[:, ix])
+    arw = np.empty(I.ARROW_WORK)
+    assert I._arrow_factor(jac, arw)
+    scaled = jac * s[None, :] / s[:, None]
+    piv_s = np.empty(n)
+    assert I._lu_factor(scaled, piv_s, n)
+    raw = jac.copy()
+    piv_r = np.empty(n)
+    assert I._lu_factor(raw, piv_r, n)
+
+    def check(b):
+        x = b.copy()
+        I._arrow_solve(jac, arw, x)
+        ref = b / s
+        I._lu_solve(scaled, piv_s, ref, n)
+        ref *= s
+        x_raw = b.copy()
+        I._lu_solve(raw, piv_r, x_raw, n)
+        size = np.max(np.abs(ref) / s)
+        assert np.max(np.abs(x - ref) / s) <= 1e-12 * size
+        assert np.max(np.abs(x - x_raw) / s) <= 1e-6 * size
+        return x
+
+    check(-g)
+    w1 = check(np.r_[dt / 2, 1.0, np.zeros(n - 2)])     # first of two substeps: dy/du = 0 at the start
+    check(np.r_[dt, 1.0, w1[2:]])
+
+
+def test_structured_prescribed_solve_refuses_singular_matrices_as_dense_lu_does():
+    """A zero valve row, a zero hub row or a zero p_b pivot: both factorizations say singular."""
+    from forksim.damper import integrate as I
+
+    d, y, rate = _arrow_case("compressing_qr_open")
+    n = 16
+    z = np.empty(n)
+    I.to_solver(y, d._P, z)
+    jac = np.empty((n, n))
+    I.jacobian_analytic(z, 1e-3, True, d._P, d._tab, jac)
+    for row, cols in ((5, slice(None)), (13, slice(None)), (12, 12)):
+        bad = jac.copy()
+        bad[row, cols] = 0.0
+        assert not I._arrow_factor(bad, np.empty(I.ARROW_WORK))
+        assert not I._lu_factor(bad.copy(), np.empty(n), n)

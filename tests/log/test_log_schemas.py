@@ -10,7 +10,7 @@ from mcap_protobuf.decoder import DecoderFactory
 from numpy.testing import assert_array_equal
 
 from forksim.log.scene import terrain_mesh
-from forksim.log.writer import RideLogWriter
+from forksim.log.writer import BLOCK_SAMPLES, RideLogWriter
 
 import log_synth
 
@@ -99,7 +99,7 @@ def test_block_messages_carry_every_sample(log_path):
     assert_array_equal(t, np.arange(N) * log_synth.DT_NS)
     travel = np.concatenate([np.asarray(b.travel_m) for b in blocks])
     assert_array_equal(travel, data["fork"][:, 0])
-    assert max(len(b.t_ns) for b in blocks) == 500  # block_samples
+    assert max(len(b.t_ns) for b in blocks) == BLOCK_SAMPLES
 
 
 def test_sample_channel_is_the_decimated_copy(log_path):

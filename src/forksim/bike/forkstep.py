@@ -28,6 +28,9 @@ import math
 
 import numba
 import numpy as np
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from forksim.bike import kernel as _kernel  # noqa: F401  (importing it first clears stale numba caches)
 from forksim.damper.auto import N_LOGGED, AutoTuningDamper, state_into
@@ -35,8 +38,9 @@ from forksim.damper.integrate import advance_buffer
 from forksim.damper.model import N_STATES
 from forksim.errors import SimulationDiverged
 from forksim.fork.springs import AirSpring, CoilSpring
+from forksim.jit import NO_REFCOUNT
 
-OK, SPRING_BAD, TRAVEL_BAD, NOT_CONVERGED = 0, 1, 2, 3
+OK, SPRING_BAD, TRAVEL_BAD, NOT_CONVERGED, POSES_FULL = 0, 1, 2, 3, 4
 #: /fork fields (travel, rate, spring, damper, total force) ahead of the damper state in a telemetry row.
 N_FORK_FIELDS = 5
 AIR, COIL = 0.0, 1.0
@@ -65,7 +69,7 @@ def pack_spring(spring) -> np.ndarray:
     raise TypeError(f"no compiled spring for {type(spring).__name__}")
 
 
-@numba.njit(cache=True)
+@numba.njit(**NO_REFCOUNT)
 def spring_force(SP, x, o=0):
     """(force, stiffness, ok) of the spring packed at SP[o:o + N_SPRING] at travel x
     (AirSpring/CoilSpring.force_n and stiffness_n_m, the same operations in the same order)."""
@@ -89,7 +93,7 @@ def spring_force(SP, x, o=0):
     return f, kp + kn, True
 
 
-@numba.njit(cache=True)
+@numba.njit(**NO_REFCOUNT)
 def _set_fork_force(F, x, v, dof, damping, qfrc, buf):
     """The coupling law at (x, v): implicit damping and applied force; returns (fs, fd, spring ok)."""
     fs, k, ok = spring_force(F, x, F_SPRING)
@@ -102,7 +106,7 @@ def _set_fork_force(F, x, v, dof, damping, qfrc, buf):
     return fs, fd, True
 
 
-@numba.njit(cache=True)
+@numba.njit(**NO_REFCOUNT)
 def fork_before(qpos, qvel, damping, qfrc, buf, F):
     """ForkCoupling.before_step: the fork's force and implicit damping for this step."""
     qadr = int(F[F_QADR])
@@ -113,7 +117,73 @@ def fork_before(qpos, qvel, damping, qfrc, buf, F):
     return OK if ok else SPRING_BAD
 
 
-@numba.njit(cache=True)
+@intrinsic
+def _as_pointer(typingctx, address):
+    """int64 -> void*, so a compiled call can rebuild array views from their addresses."""
+    if not isinstance(address, types.Integer):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.inttoptr(args[0], cgutils.voidptr_t)
+
+    return types.voidptr(address), codegen
+
+
+@numba.njit(cache=True, inline="always")
+def _vector(A, k):
+    """The float64 vector whose address and length are A[k], A[k + 1]."""
+    return numba.carray(_as_pointer(A[k]), (A[k + 1],), np.float64)
+
+
+#: Where the pose capture starts in fork_after_bound's address array (after fork_after's arrays):
+#: every k steps (0: none), then xpos, xquat, the pose buffers, the step buffer and the count.
+A_CAPTURE = 21
+
+
+@numba.njit(cache=True, inline="always")
+def _ints(A, k):
+    """The int64 vector whose address and length are A[k], A[k + 1]."""
+    return numba.carray(_as_pointer(A[k]), (A[k + 1],), np.int64)
+
+
+@numba.njit(cache=True)  # builds array views: needs reference counting
+def _capture_poses(n, A):
+    """Every body's xpos and xquat after step n into the log's pose buffers (as the ride's
+    Python capture does when the fork is not fused)."""
+    xpos, xquat = _vector(A, A_CAPTURE + 1), _vector(A, A_CAPTURE + 3)
+    pos, quat = _vector(A, A_CAPTURE + 5), _vector(A, A_CAPTURE + 7)
+    steps, count = _ints(A, A_CAPTURE + 9), _ints(A, A_CAPTURE + 11)
+    k = count[0]
+    if k >= steps.shape[0]:
+        return False
+    steps[k] = n
+    for i in range(xpos.shape[0]):
+        pos[k * xpos.shape[0] + i] = xpos[i]
+    for i in range(xquat.shape[0]):
+        quat[k * xquat.shape[0] + i] = xquat[i]
+    count[0] = k + 1
+    return True
+
+
+@numba.njit(cache=True)  # builds array views: needs reference counting
+def fork_after_bound(n, A):
+    """fork_after(n, ...) with its arrays given by address (A = FusedFork.bound(tel, poses)),
+    then, every A[A_CAPTURE] steps, the body poses for the log.
+
+    numba's dispatcher costs ~90 ns per array argument on every call; one array of addresses
+    instead of nine saves ~0.8 us of a ~20 us physics step, and capturing poses here saves a
+    Python call per capture."""
+    tab = numba.carray(_as_pointer(A[12]), (A[13], A[14], A[15]), np.float64)
+    tel = numba.carray(_as_pointer(A[18]), (A[19], A[20]), np.float64)
+    status = fork_after(n, _vector(A, 0), _vector(A, 2), _vector(A, 4), _vector(A, 6), _vector(A, 8),
+                        _vector(A, 10), tab, _vector(A, 16), tel)
+    if status == OK and A[A_CAPTURE] > 0 and n % A[A_CAPTURE] == 0:
+        if not _capture_poses(n, A):
+            return POSES_FULL
+    return status
+
+
+@numba.njit(**NO_REFCOUNT)
 def fork_after(n, qpos, qvel, damping, qfrc, buf, P, tab, F, tel):
     """ForkCoupling.after_step of step n (one damper advance, the implicit damping for the next
     mj_step1), the /fork and /damper rows of step n, and ForkCoupling.before_step of step n+1.
@@ -176,13 +246,41 @@ class FusedFork:
         """fork_after's arguments after the step index; tel: rows of /fork fields + damper state."""
         return self._after_head + (tel,)
 
-    def error(self, status: int, time_s: float) -> SimulationDiverged:
+    def bound(self, tel: np.ndarray, poses=None) -> np.ndarray:
+        """fork_after_bound's address array for after_args(tel): address and shape of each array,
+        then the pose capture: poses = (every k steps, xpos, xquat, pose buffer (m, nbody, 3),
+        quaternion buffer (m, nbody, 4), step buffer (m,) int64, count (1,) int64), or None.
+
+        The arrays must outlive its use: MuJoCo's are fixed for the life of MjData/MjModel, the
+        damper's for the damper's, and self keeps tel and the pose buffers."""
+        def entry(a, dtype):
+            if a.dtype != dtype or not a.flags.c_contiguous:
+                raise TypeError(f"fork_after_bound needs C-contiguous {np.dtype(dtype).name} arrays")
+            return [a.ctypes.data, *a.shape]
+
+        A = []
+        for a in self.after_args(tel):
+            A += entry(a, np.float64)
+        assert len(A) == A_CAPTURE
+        if poses is None:
+            A.append(0)
+        else:
+            every, *arrays = poses
+            A.append(int(every))
+            for a, dtype in zip(arrays, (np.float64,) * 4 + (np.int64,) * 2):
+                A += entry(a.reshape(-1), dtype)
+        self._bound_arrays = (tel, poses)
+        return np.array(A, dtype=np.int64)
+
+    def error(self, status: int, time_s: float) -> Exception:
         """The SimulationDiverged that ForkCoupling would have raised for this status."""
         c = self.coupling
         x = float(c.data.qpos[c.qpos_adr])
         v = float(c.data.qvel[c.dof])
         xd = min(max(x, self.range[0]), self.range[1])
         cause = f"fork step status {status}"
+        if status == POSES_FULL:  # a bug, not the ride: the log's buffer is sized for a pass of steps
+            return RuntimeError("fork step: more pose captures than the log's pose buffer holds")
         try:
             if status == SPRING_BAD:
                 self.spring.force_n(x)

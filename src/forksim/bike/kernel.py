@@ -31,6 +31,7 @@ def _guard_numba_cache() -> None:
     sources = [here / f for f in ("kernel.py", "tire.py", "controllers.py", "forkstep.py")]
     # forkstep's compiled calls inline the damper's (forksim.damper) and must follow its edits too
     sources += [here.parent / "damper" / f for f in ("auto.py", "integrate.py", "model.py")]
+    sources.append(here.parent / "jit.py")  # the compile options
     digest = hashlib.sha256(b"".join(f.read_bytes() for f in sources))
     cache = here / "__pycache__"
     stamp = cache / "forksim_bike_kernel.sha256"

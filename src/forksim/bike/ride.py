@@ -44,7 +44,9 @@ POSE_RATE_HZ = 100.0
 POSE_BODIES = ("frame", "steer", "fork_lowers", "front_wheel", "rear_wheel", "rider_hips", "rider_torso")
 #: Aerodynamic drag area of an upright trail rider (MTB CdA ~ 0.45-0.6 m^2; chosen mid-range).
 AERO_CDA_M2 = 0.5
-_BLOCK_STEPS = 500
+#: Steps per pass of the stepping loop: the log gets its rows, the progress bar its update, once per
+#: pass (one simulated second at the default step: one Block message per channel, one chunk).
+_BLOCK_STEPS = 1000
 SPRINGS = ("air", "coil")
 POSTURES = ("seated", "standing")
 
@@ -493,7 +495,8 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
         while n < n_steps:
             end = min(n + _BLOCK_STEPS, n_steps)
             if fused is not None:
-                status, n_done = _steps_fused(m, d, n, end, kargs, fused, fd_t, pose, pose_every)
+                poses = logger.capture_arrays() if logger is not None else None
+                status, n_done = _steps_fused(m, d, n, end, kargs, fused, fd_t, poses)
             else:
                 status, n_done = _steps_coupled(m, d, n, end, kargs, coupling, ride, dt, fork_t, dmp_t, pose,
                                                 pose_every)
@@ -530,19 +533,19 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
     summary = summarize(telemetry, config.to_dict())
     if logger is not None:
         logger.pump(n_done, final=True)
-        logger.events(telemetry)
         writer.close()
     if bar is not None:
         bar.close()
     return RideResult(summary=summary, telemetry=telemetry, config=config, metadata=metadata)
 
 
-def _steps_fused(m, d, n0, n1, kargs, fused, fd_t, pose, pose_every):
-    """Steps [n0, n1) with the compiled fork (forkstep). Returns (status, steps done)."""
+def _steps_fused(m, d, n0, n1, kargs, fused, fd_t, poses):
+    """Steps [n0, n1) with the compiled fork (forkstep), which also captures the log's poses
+    (poses: _LogPump.capture_arrays(), or None). Returns (status, steps done)."""
     step1, step2, pre = mujoco.mj_step1, mujoco.mj_step2, kn.pre_step
-    before, after = forkstep.fork_before, forkstep.fork_after
+    before, after = forkstep.fork_before, forkstep.fork_after_bound
     bargs = fused.before_args
-    aargs = fused.after_args(fd_t)
+    bound = fused.bound(fd_t, poses)
     n = n0
     try:
         # the fork's force for step n0 (each fork_after then sets the next step's)
@@ -555,11 +558,9 @@ def _steps_fused(m, d, n0, n1, kargs, fused, fd_t, pose, pose_every):
             if status:
                 return status, n
             step2(m, d)
-            fs = after(n, *aargs)
+            fs = after(n, bound)
             if fs:
                 raise fused.error(fs, d.time)
-            if pose is not None and n % pose_every == 0:
-                pose(n)
     except BaseException as exc:
         exc.forksim_steps_done = n  # step n did not finish
         raise
@@ -598,19 +599,30 @@ def _steps_coupled(m, d, n0, n1, kargs, coupling, ride, dt, fork_t, dmp_t, pose,
 
 
 def make_telemetry(kt, fork_t, dmp_t, state_names, t_kernel_ns, t_fork_ns, n):
-    """Telemetry dict topic -> field -> array (each topic also has t_s), first n rows."""
+    """Telemetry dict topic -> field -> array (each topic also has t_s), first n rows.
+
+    The field arrays are read-only column views of the ride's row buffers, not copies: copying
+    ~70 columns cost ~25 ms per simulated minute, 2 % of a ride. np.ascontiguousarray() one
+    where a contiguous or writable array is needed."""
     tk = t_kernel_ns[:n] * 1e-9
     tf = t_fork_ns[:n] * 1e-9
+    tk.flags.writeable = tf.flags.writeable = False
     out: dict[str, dict[str, np.ndarray]] = {}
+
+    def columns(rows, fields, k0, t):
+        ch = {}
+        for i, f in enumerate(fields):
+            col = rows[:n, k0 + i]
+            col.flags.writeable = False
+            ch[f] = col
+        ch["t_s"] = t
+        return ch
+
     for topic, fields, k0 in (("/tire", kn.TIRE_FIELDS, kn.K_TIRE), ("/bike", kn.BIKE_FIELDS, kn.K_BIKE),
                               ("/rider", kn.RIDER_FIELDS, kn.K_RIDER), ("/rider_accel", kn.ACCEL_FIELDS, kn.K_ACCEL)):
-        ch = {f: kt[:n, k0 + i].copy() for i, f in enumerate(fields)}
-        ch["t_s"] = tk.copy()
-        out[topic] = ch
-    out["/fork"] = {f: fork_t[:n, i].copy() for i, f in enumerate(FORK_FIELDS)}
-    out["/fork"]["t_s"] = tf.copy()
-    out["/damper"] = {f: dmp_t[:n, i].copy() for i, f in enumerate(state_names)}
-    out["/damper"]["t_s"] = tf.copy()
+        out[topic] = columns(kt, fields, k0, tk)
+    out["/fork"] = columns(fork_t, FORK_FIELDS, 0, tf)
+    out["/damper"] = columns(dmp_t, state_names, 0, tf)
     return out
 
 
@@ -625,7 +637,6 @@ class _LogPump:
         self.ride = ride
         self.kt, self.fork_t, self.dmp_t = kt, fork_t, dmp_t
         self.tk, self.tf = t_kernel_ns, t_fork_ns
-        self.done = 0
         writer.set_scene(ride.model, ride.terrain)
         self.h = {}
         for topic, fields in (("/tire", kn.TIRE_FIELDS), ("/bike", kn.BIKE_FIELDS), ("/rider", kn.RIDER_FIELDS),
@@ -636,76 +647,94 @@ class _LogPump:
         m = ride.model
         self.pose_ids = np.array([m.body(b).id for b in POSE_BODIES])
         self.data = ride.data
-        import forksim.log.writer as lw
-        rate = min(POSE_RATE_HZ, float(getattr(lw, "POSE_RATE_HZ", POSE_RATE_HZ)))
+        from forksim.log.writer import POSE_RATE_HZ as LOG_POSE_RATE_HZ
+        rate = min(POSE_RATE_HZ, LOG_POSE_RATE_HZ)
         self.pose_every = max(1, int(round(1.0 / (rate * ride.config.dt_s))))
         # Captured poses until the next pump: whole xpos/xquat rows into preallocated buffers (one
         # small copy each per capture), the logged bodies picked out once per pump.
         cap = _BLOCK_STEPS // self.pose_every + 2
-        self._pose_t = np.zeros(cap, dtype=np.int64)
+        self._pose_step = np.zeros(cap, dtype=np.int64)
         self._pose_pos = np.zeros((cap, m.nbody, 3))
         self._pose_quat = np.zeros((cap, m.nbody, 4))
-        self._n_poses = 0
+        self._n_poses = np.zeros(1, dtype=np.int64)  # an array: the compiled fork step counts too
         self._xpos, self._xquat = self.data.xpos, self.data.xquat  # views into MjData: fixed for its life
-        self._poses_many = getattr(writer, "write_poses_many", None)
-        self.done = 0
-        self._acc_done = 0
+        self._events_done_ns = 0
+        self._config = ride.config.to_dict()
+        # what detect_events reads, as views of the whole ride's rows
+        tel = make_telemetry(kt, fork_t, dmp_t, state_names, t_kernel_ns, t_fork_ns, t_kernel_ns.size)
+        self._event_fields = {"/damper": {f: tel["/damper"][f] for f in ("locked_out", "qr_open", "t_s")
+                                          if f in tel["/damper"]},
+                              "/fork": {f: tel["/fork"][f] for f in ("travel_m", "t_s")},
+                              "/tire": {f: tel["/tire"][f] for f in ("front_normal_n", "rear_normal_n", "t_s")}}
         self.b_tire = kt[:, kn.K_TIRE:kn.K_TIRE + len(kn.TIRE_FIELDS)]
         self.b_bike = kt[:, kn.K_BIKE:kn.K_BIKE + len(kn.BIKE_FIELDS)]
         self.b_rider = kt[:, kn.K_RIDER:kn.K_RIDER + len(kn.RIDER_FIELDS)]
         self.b_acc = kt[:, kn.K_ACCEL:kn.K_ACCEL + len(kn.ACCEL_FIELDS)]
-        # A block write (one call per channel per block) when the writer offers one; else per row.
-        # (the log engineer's block API: `write_block`, earlier `write_many`; same arguments)
-        self._block = getattr(writer, "write_block", None) or getattr(writer, "write_many", None)
+        # per channel: its rows, their times, and whether its last row waits for the next pump
+        self._channels = {self.h["/tire"]: (self.b_tire, self.tk, 0), self.h["/bike"]: (self.b_bike, self.tk, 0),
+                          self.h["/rider"]: (self.b_rider, self.tk, 0), self.h_fork: (self.fork_t, self.tf, 1),
+                          self.h_dmp: (self.dmp_t, self.tf, 1), self.h["/rider_accel"]: (self.b_acc, self.tk, 1)}
+        self._done = dict.fromkeys(self._channels, 0)
 
     def pump(self, n: int, poses: bool = True, final: bool = False) -> None:
-        """Write rows [done, n) of every channel (accelerations lag one row until `final`)."""
+        """Write rows [done, n) of every channel, and the events those rows settle (so a killed or
+        diverged ride's log has them too). Until `final`, the channels stamped a step late hold
+        back their last row: the accelerations (known only after the next step), and /fork and
+        /damper (stamped at the step's end), whose blocks then fill one chunk each."""
         w = self.w
-        a, acc_a = self.done, self._acc_done
-        acc_n = n if final else max(n - 1, 0)
-        for h, block, times, lo, hi in ((self.h["/tire"], self.b_tire, self.tk, a, n),
-                                        (self.h["/bike"], self.b_bike, self.tk, a, n),
-                                        (self.h["/rider"], self.b_rider, self.tk, a, n),
-                                        (self.h_fork, self.fork_t, self.tf, a, n),
-                                        (self.h_dmp, self.dmp_t, self.tf, a, n),
-                                        (self.h["/rider_accel"], self.b_acc, self.tk, acc_a, acc_n)):
-            if hi <= lo:
-                continue
-            if self._block is not None:
-                self._block(h, times[lo:hi], block[lo:hi])
-            else:
-                tl = times[lo:hi].tolist()
-                rows = block[lo:hi]
-                write = w.write
-                for i in range(hi - lo):
-                    write(h, tl[i], rows[i])
-        self._acc_done = max(acc_a, acc_n)
-        if poses and self._n_poses:
-            k, ids = self._n_poses, self.pose_ids
-            t, pos, quat = self._pose_t[:k], self._pose_pos[:k][:, ids], self._pose_quat[:k][:, ids]
-            if self._poses_many is not None:
-                self._poses_many(t, POSE_BODIES, pos, quat)
-            else:
-                for i in range(k):
-                    w.write_poses(int(t[i]), POSE_BODIES, pos[i], quat[i])
-            self._n_poses = 0
-        self.done = n
+        held = 0 if final else 1
+        for h, (block, times, lag) in self._channels.items():
+            lo, hi = self._done[h], max(n - lag * held, 0)
+            if hi > lo:
+                w.write_block(h, times[lo:hi], block[lo:hi])
+                self._done[h] = hi
+        k = int(self._n_poses[0])
+        if poses and k:
+            ids = self.pose_ids
+            t = self.tf[self._pose_step[:k]]
+            self.w.write_poses_many(t, POSE_BODIES, self._pose_pos[:k][:, ids], self._pose_quat[:k][:, ids])
+            self._n_poses[0] = 0
+        self._events(n, final)
+
+    def capture_arrays(self) -> tuple:
+        """The pose capture for the compiled fork step (forkstep.FusedFork.bound): what
+        capture_pose does, every `pose_every` steps, into the same buffers."""
+        return (self.pose_every, self._xpos, self._xquat, self._pose_pos, self._pose_quat, self._pose_step,
+                self._n_poses)
 
     def capture_pose(self, n: int) -> None:
         """Body poses after step n (called every `pose_every` steps; written at the next pump)."""
-        k = self._n_poses
-        if k == self._pose_t.size:  # more captures than a block holds (pose_every changed): grow
-            self._pose_t = np.concatenate([self._pose_t, np.zeros_like(self._pose_t)])
-            self._pose_pos = np.concatenate([self._pose_pos, np.zeros_like(self._pose_pos)])
-            self._pose_quat = np.concatenate([self._pose_quat, np.zeros_like(self._pose_quat)])
-        self._pose_t[k] = self.tf[n]
+        k = int(self._n_poses[0])
+        self._pose_step[k] = n
         self._pose_pos[k] = self._xpos
         self._pose_quat[k] = self._xquat
-        self._n_poses = k + 1
+        self._n_poses[0] = k + 1
 
-    def events(self, telemetry) -> None:
-        for t_s, kind, msg in detect_events(telemetry, self.ride.config.to_dict()):
-            self.w.event(int(round(t_s * 1e9)), kind, msg)
+    def _events(self, n: int, final: bool) -> None:
+        """Write the events of rows [0, n) at or after `_events_done_ns` that no later row can change.
+
+        detect_events runs on a window that starts two rows before the first unwritten time (a
+        transition needs the row before it, an airtime span the row before its start), and an
+        airtime span still open at row n - 1 holds back every event from its start on, until it
+        closes or the ride ends (final)."""
+        if n <= 0:
+            return
+        dt_ns = int(self.tk[1] - self.tk[0]) if self.tk.size > 1 else 1
+        w0 = max(0, self._events_done_ns // dt_ns - 2)
+        window = {topic: {f: a[w0:n] for f, a in fields.items()} for topic, fields in self._event_fields.items()}
+        horizon = 2 ** 63 - 1 if final else n * dt_ns  # the earliest time a later row can add (row n's)
+        tire = window["/tire"]
+        airborne = (tire["front_normal_n"] <= 0.0) & (tire["rear_normal_n"] <= 0.0)
+        if not final and airborne[-1]:
+            landed = np.flatnonzero(~airborne)
+            horizon = (w0 + (int(landed[-1]) + 1 if landed.size else 0)) * dt_ns  # the open span's start
+        items = []
+        for t_s, kind, msg in detect_events(window, self._config):
+            t_ns = int(round(t_s * 1e9))
+            if self._events_done_ns <= t_ns < horizon:
+                items.append((t_ns, kind, msg))
+        self.w.events(items)
+        self._events_done_ns = max(self._events_done_ns, horizon)
 
 
 def detect_events(telemetry, config_dict) -> list[tuple[float, str, str]]:

@@ -22,19 +22,20 @@ import math
 import numba as nb
 import numpy as np
 
-from forksim.damper.integrate import advance_buffer
+from forksim.damper.integrate import BUF_FORCE, BUF_SENS, BUF_SIZE, BUF_YDOT, advance_buffer
 from forksim.damper.model import (IP_B, IP_L, IP_T, IP_U, IX_S, IX_VALVE, K_VALVE0, N_STATES, V_K,
                                   V_KSTOP, V_MASS, V_PRE, V_SG, V_STROKE, VALVE_BLOCK, damper_force, flows,
                                   open_area, pack)
 from forksim.damper.params import BIKE, DamperParams
 from forksim.errors import ParameterError, SimulationDiverged
+from forksim.jit import NO_REFCOUNT
 
 STATE_NAMES = ("p_b_pa", "p_l_pa", "p_u_pa", "p_t_pa", "x_cn_m", "x_rn_m", "x_cb_m", "x_rb_m",
                "q1_m3_s", "q3_m3_s", "x_s_m", "v_s_m_s", "locked_out", "qr_open")
 N_LOGGED = len(STATE_NAMES)
 
 
-@nb.njit(cache=True)
+@nb.njit(**NO_REFCOUNT)
 def state_into(y, P, tab, out):
     """The logged values (STATE_NAMES order) of the 16-state vector y, written into out (one
     compiled call: `state()` and the ride's fused fork step both use it)."""
@@ -131,8 +132,9 @@ class AutoTuningDamper:
         self.qr_valves = bool(qr_valves)
         self.substeps = int(substeps)
         self._P, self._tab = pack(self.params, cavitation=self.cavitation, qr_valves=self.qr_valves)
-        # buf = 16 states, force, rate sensitivity, predictor rate (one array, one cheap compiled call)
-        self._buf = np.zeros(2 * N_STATES + 2)
+        # buf = 16 states, force, rate sensitivity, predictor rate, the step's workspace
+        # (one array, one cheap compiled call that allocates nothing; see integrate.BUF_SIZE)
+        self._buf = np.zeros(BUF_SIZE)
         self._y = self._buf[:N_STATES]
         self._t = 0.0
         self._lo = -self.params.piston_extension_m - 1e-9
@@ -144,13 +146,13 @@ class AutoTuningDamper:
         travel_m = float(travel_m)
         self._check_travel(travel_m)
         self._y[:] = equilibrium_state(self.params, travel_m, self._P)
-        self._buf[N_STATES + 2:] = 0.0           # no predictor after a reset
+        self._buf[BUF_YDOT:BUF_YDOT + N_STATES] = 0.0      # no predictor after a reset
         if not self.qr_valves:
             self._y[IX_VALVE[2]] = self._y[IX_VALVE[3]] = 0.0
         self._t = 0.0
-        self._buf[N_STATES] = float(damper_force(self._y, self._P))
+        self._buf[BUF_FORCE] = float(damper_force(self._y, self._P))
         # at rest every valve is shut and nothing flows: no local damping until it moves
-        self._buf[N_STATES + 1] = 0.0
+        self._buf[BUF_SENS] = 0.0
 
     def advance(self, dt_s: float, travel_m: float, rate_m_s: float) -> None:
         dt_s, travel_m, rate_m_s = float(dt_s), float(travel_m), float(rate_m_s)   # numpy scalars, 0-d arrays
@@ -163,10 +165,10 @@ class AutoTuningDamper:
         self._t += dt_s
 
     def force_n(self) -> float:
-        return float(self._buf[N_STATES])
+        return float(self._buf[BUF_FORCE])
 
     def rate_sensitivity_n_s_m(self) -> float:
-        return float(self._buf[N_STATES + 1])
+        return float(self._buf[BUF_SENS])
 
     def state(self) -> np.ndarray:
         out = np.empty(N_LOGGED)

@@ -8,11 +8,27 @@ fast), a predictor from the last step's rate, a backtracking line search, and st
 halving when Newton still fails. Convergence is measured in the states' natural scales
 (`model.STATE_SCALE`). It runs in one of two modes:
 
-- force mode (the paper scenario): the piston is a state driven by F_m;
+- force mode (the paper scenario): the piston is a state driven by F_m; the Newton
+  matrix is solved by dense LU with partial pivoting (`_lu_factor`, `_lu_solve`);
 - prescribed mode (the bike): the piston's travel and rate over the step are given
   (constant rate, ending at x_end) and only the other 14 states are solved for. It
   also returns d(force at step end)/d(rate), from the same Newton matrix (implicit
-  function theorem), for the fork's implicit coupling.
+  function theorem), for the fork's implicit coupling. The matrix is then an arrow
+  (`ARROW_PATTERN`): each valve's (x, v) block and the shaft/film (x_s, v_s, p_t) block
+  are leaves that couple only to the hub (p_l, p_u), and p_b depends only on itself and
+  the prescribed piston, so `_arrow_factor` eliminates the leaves onto the hub's 2x2
+  Schur complement once per matrix build and `_arrow_solve` solves each Newton step and
+  the sensitivity in ~100 flops. It is more accurate than the dense LU on this badly
+  scaled matrix (it agrees with the dense LU run in the natural scales to ~1e-15, see
+  the tests); a zero pivot in it falls back to the dense LU, which then decides.
+
+The bike's per-step chain (`advance_buffer` -> `advance_prescribed` -> `_be_solve` ->
+residual, matrix, solves) allocates nothing: its scratch is the tail of the damper's
+buffer (`BUF_SIZE`), so it is compiled without numba's reference counting (`_NO_RC`).
+Per 1 ms step of a real 60 s ride's fork motion (2.9 Newton iterations a step), compiled
+loop, best of 7 on the shared 2-core machine: 3.44 us with the dense LU and allocations,
+3.41 us without allocations, 2.36 us with the structured solve, 1.03 us without
+reference counting (docs/damper.md).
 
 Backward Euler is L-stable, so the 20 kHz film/oil mode and the valve stops, which
 force classic RK4 below ~1e-5 s, are damped at any step; it is first order, so the
@@ -38,8 +54,14 @@ from forksim.damper.model import (IP_B, IP_L, IP_T, IP_U, K_A1, K_A2, K_A3, K_AB
                                   V_MASS, V_ON, V_SDP, V_STROKE, VALVE_BLOCK, beta_eff, oil_potential, oil_pressure,
                                   open_area, open_area_slope, phi, phi_slope, rhs, volumes_ok)
 from forksim.errors import SimulationDiverged
+from forksim.jit import JIT, NO_REFCOUNT
 
-_JIT = dict(cache=True)
+_JIT = JIT
+# The per-step chain allocates nothing, so it is compiled without numba's reference counting
+# (forksim.jit.NO_REFCOUNT): numba otherwise increfs and decrefs every array argument of every
+# call, ~280 calls with an atomic operation each per step, which cost more than the
+# arithmetic (measured, see docs/damper.md). An allocation in these functions would not compile.
+_NO_RC = NO_REFCOUNT
 _SCALE = STATE_SCALE.copy()
 _SCALE_C = STATE_SCALE.copy()      # frozen into compiled code as a constant
 NEWTON_TOL = 1e-5         # in state scales: 10 nm, 10 um/s, 1 Pa (tighter changed no figure, measured)
@@ -48,10 +70,36 @@ FULL_NEWTON = 0           # 1: rebuild the matrix every iteration
 ANALYTIC_JACOBIAN = 1     # 0: finite differences (8 grouped residual evaluations)
 MAX_HALVINGS = 12
 
+# advance_buffer's buf: the 16 states, the force, the rate sensitivity, the predictor rate,
+# then the compiled chain's workspace (so a physics step allocates nothing)
+BUF_FORCE = N_STATES
+BUF_SENS = N_STATES + 1
+BUF_YDOT = N_STATES + 2
+BUF_WORK = 2 * N_STATES + 2
+# the structured factor of prescribed mode (_arrow_factor): per valve j at 12 j: A_j^-1 (4),
+# T_j = A_j^-1 J[leaf, hub] (4), K_j = J[hub, leaf] A_j^-1 (4); the shaft's at 48: S^-1 (9),
+# T_S (2 columns of 3), K_S (2 rows of 3); the hub's 2x2 LU at 69: swap flag, u00, u01, l10, u11
+_A_SH = 48
+_A_HUB = _A_SH + 21
+ARROW_WORK = _A_HUB + 5
+# _be_solve's workspace: 9 vectors, the 4 flow slopes, the pivots (stored as floats), the
+# structured factor (_arrow_factor), the matrix
+_W_F, _W_F2, _W_G, _W_G2, _W_ZT, _W_YT, _W_ZOLD, _W_ZS, _W_DZ = (k * N_STATES for k in range(9))
+_W_DQ = 9 * N_STATES
+_W_PIV = _W_DQ + 4
+_W_ARW = _W_PIV + N_STATES
+_W_JAC = _W_ARW + ARROW_WORK
+BE_WORK = _W_JAC + N_STATES * N_STATES
+# advance_prescribed's: z, w, y at the step start, w of the current attempt, then _be_solve's
+_P_Z, _P_W, _P_Y0, _P_WT = (k * N_STATES for k in range(4))
+_P_BE = 4 * N_STATES
+PRESCRIBED_WORK = _P_BE + BE_WORK
+BUF_SIZE = BUF_WORK + PRESCRIBED_WORK
 
-@nb.njit(**_JIT)
+
+@nb.njit(**_NO_RC)
 def _lu_factor(a, piv, n):
-    """In-place LU with partial pivoting; returns False if singular."""
+    """In-place LU with partial pivoting; returns False if singular. piv: int or float array."""
     for k in range(n):
         p = k
         big = abs(a[k, k])
@@ -77,10 +125,10 @@ def _lu_factor(a, piv, n):
     return True
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_NO_RC)
 def _lu_solve(a, piv, b, n):
     for k in range(n):
-        p = piv[k]
+        p = int(piv[k])
         if p != k:
             t = b[k]
             b[k] = b[p]
@@ -97,7 +145,207 @@ def _lu_solve(a, piv, b, n):
         b[i] = s / a[i, i]
 
 
-@nb.njit(**_JIT)
+# -- the structured solve of prescribed mode ------------------------------------------------
+# With x_m, v_m prescribed (rows 0-1 identity) the Newton matrix is an arrow: leaf blocks
+# that couple only to the hub (p_l, p_u) -- each valve's (x, v), the shaft/film
+# (x_s, v_s, p_t) -- and p_b, which depends only on itself and x_m, v_m. ARROW_PATTERN is
+# every entry the structured solve reads; jacobian_analytic writes nothing outside it (a
+# test checks this on real states). Eliminating the leaves leaves a 2x2 system in the hub.
+_VALVE_COLS = ((4, 5), (6, 7), (8, 9), (10, 11))
+_SHAFT_COLS = (2, 3, IP_T)
+_HUB = (IP_L, IP_U)
+
+
+def _arrow_pattern() -> np.ndarray:
+    m = np.zeros((N_STATES, N_STATES), dtype=bool)
+    m[0, 0] = m[1, 1] = True
+    m[IP_B, [0, 1, IP_B]] = True
+    leaves = [list(c) for c in _VALVE_COLS] + [list(_SHAFT_COLS)]
+    for c in leaves:
+        m[np.ix_(c, c)] = True
+        m[np.ix_(c, _HUB)] = True
+        m[np.ix_(_HUB, c)] = True
+    m[np.ix_(_HUB, [0, 1, IP_L, IP_U])] = True
+    return m
+
+
+ARROW_PATTERN = _arrow_pattern()
+
+
+@nb.njit(**_NO_RC)
+def _arrow_factor(jac, a):
+    """Factor the prescribed-mode Newton matrix jac (ARROW_PATTERN, not modified) into a
+    (ARROW_WORK floats): the leaves' inverses, their couplings to the hub, and the hub's 2x2 Schur
+    complement, LU with partial pivoting. False if a pivot is zero (a leaf or the reduced hub
+    singular), where the caller falls back to the dense LU."""
+    l, u = IP_L, IP_U
+    # the hub's Schur complement, accumulated in m00..m11
+    m00 = jac[l, l]
+    m01 = jac[l, u]
+    m10 = jac[u, l]
+    m11 = jac[u, u]
+    if jac[IP_B, IP_B] == 0.0:
+        return False
+    for j in range(4):
+        ix = 4 + 2 * j
+        o = 12 * j
+        p = jac[ix, ix]
+        q = jac[ix, ix + 1]
+        r = jac[ix + 1, ix]
+        s = jac[ix + 1, ix + 1]
+        det = p * s - q * r
+        if det == 0.0:
+            return False
+        rd = 1.0 / det
+        i00 = s * rd
+        i01 = -q * rd
+        i10 = -r * rd
+        i11 = p * rd
+        a[o] = i00
+        a[o + 1] = i01
+        a[o + 2] = i10
+        a[o + 3] = i11
+        # T = A^-1 J[leaf, hub]
+        c0l = jac[ix, l]
+        c0u = jac[ix, u]
+        c1l = jac[ix + 1, l]
+        c1u = jac[ix + 1, u]
+        t00 = i00 * c0l + i01 * c1l
+        t01 = i00 * c0u + i01 * c1u
+        t10 = i10 * c0l + i11 * c1l
+        t11 = i10 * c0u + i11 * c1u
+        a[o + 4] = t00
+        a[o + 5] = t01
+        a[o + 6] = t10
+        a[o + 7] = t11
+        # K = J[hub, leaf] A^-1 (the leaf's share of the reduced right-hand side)
+        hlx = jac[l, ix]
+        hlv = jac[l, ix + 1]
+        hux = jac[u, ix]
+        huv = jac[u, ix + 1]
+        a[o + 8] = hlx * i00 + hlv * i10
+        a[o + 9] = hlx * i01 + hlv * i11
+        a[o + 10] = hux * i00 + huv * i10
+        a[o + 11] = hux * i01 + huv * i11
+        m00 -= hlx * t00 + hlv * t10
+        m01 -= hlx * t01 + hlv * t11
+        m10 -= hux * t00 + huv * t10
+        m11 -= hux * t01 + huv * t11
+    # shaft/film block S on (x_s, v_s, p_t): inverse by cofactors
+    c0, c1, c2 = 2, 3, IP_T
+    s00, s01, s02 = jac[c0, c0], jac[c0, c1], jac[c0, c2]
+    s10, s11, s12 = jac[c1, c0], jac[c1, c1], jac[c1, c2]
+    s20, s21, s22 = jac[c2, c0], jac[c2, c1], jac[c2, c2]
+    k00 = s11 * s22 - s12 * s21
+    k10 = s12 * s20 - s10 * s22
+    k20 = s10 * s21 - s11 * s20
+    det = s00 * k00 + s01 * k10 + s02 * k20
+    if det == 0.0:
+        return False
+    o = _A_SH
+    rd = 1.0 / det
+    a[o] = k00 * rd
+    a[o + 1] = (s02 * s21 - s01 * s22) * rd
+    a[o + 2] = (s01 * s12 - s02 * s11) * rd
+    a[o + 3] = k10 * rd
+    a[o + 4] = (s00 * s22 - s02 * s20) * rd
+    a[o + 5] = (s02 * s10 - s00 * s12) * rd
+    a[o + 6] = k20 * rd
+    a[o + 7] = (s01 * s20 - s00 * s21) * rd
+    a[o + 8] = (s00 * s11 - s01 * s10) * rd
+    for h in range(2):
+        hc = IP_L + h
+        # T_S[:, h] = S^-1 J[shaft, hub h], at o + 9 + 3 h
+        e0, e1, e2 = jac[c0, hc], jac[c1, hc], jac[c2, hc]
+        for i in range(3):
+            a[o + 9 + 3 * h + i] = a[o + 3 * i] * e0 + a[o + 3 * i + 1] * e1 + a[o + 3 * i + 2] * e2
+    for h in range(2):
+        hr = IP_L + h
+        # K_S[h, :] = J[hub h, shaft] S^-1, at o + 15 + 3 h
+        e0, e1, e2 = jac[hr, c0], jac[hr, c1], jac[hr, c2]
+        for i in range(3):
+            a[o + 15 + 3 * h + i] = e0 * a[o + i] + e1 * a[o + 3 + i] + e2 * a[o + 6 + i]
+    m00 -= jac[l, c0] * a[o + 9] + jac[l, c1] * a[o + 10] + jac[l, c2] * a[o + 11]
+    m01 -= jac[l, c0] * a[o + 12] + jac[l, c1] * a[o + 13] + jac[l, c2] * a[o + 14]
+    m10 -= jac[u, c0] * a[o + 9] + jac[u, c1] * a[o + 10] + jac[u, c2] * a[o + 11]
+    m11 -= jac[u, c0] * a[o + 12] + jac[u, c1] * a[o + 13] + jac[u, c2] * a[o + 14]
+    # the hub's 2x2, partial pivoting
+    swap = abs(m10) > abs(m00)
+    if swap:
+        m00, m01, m10, m11 = m10, m11, m00, m01
+    if m00 == 0.0:
+        return False
+    l10 = m10 / m00
+    u11 = m11 - l10 * m01
+    if u11 == 0.0:
+        return False
+    o = _A_HUB
+    a[o] = 1.0 if swap else 0.0
+    a[o + 1] = m00
+    a[o + 2] = m01
+    a[o + 3] = l10
+    a[o + 4] = u11
+    return True
+
+
+@nb.njit(**_NO_RC)
+def _arrow_solve(jac, a, b):
+    """Solve jac x = b in place with the factor a of _arrow_factor (jac: the unfactored matrix)."""
+    l, u = IP_L, IP_U
+    x0 = b[0]                                   # rows 0-1: identity
+    x1 = b[1]
+    b[IP_B] = (b[IP_B] - jac[IP_B, 0] * x0 - jac[IP_B, 1] * x1) / jac[IP_B, IP_B]
+    # reduced right-hand side of the hub: b_hub - J[hub, 0:2] x_m,v_m - sum K_leaf b_leaf
+    rl = b[l] - jac[l, 0] * x0 - jac[l, 1] * x1
+    ru = b[u] - jac[u, 0] * x0 - jac[u, 1] * x1
+    for j in range(4):
+        ix = 4 + 2 * j
+        o = 12 * j
+        bx = b[ix]
+        bv = b[ix + 1]
+        rl -= a[o + 8] * bx + a[o + 9] * bv
+        ru -= a[o + 10] * bx + a[o + 11] * bv
+        b[ix] = a[o] * bx + a[o + 1] * bv       # A^-1 b, corrected below
+        b[ix + 1] = a[o + 2] * bx + a[o + 3] * bv
+    o = _A_SH
+    b0 = b[2]
+    b1 = b[3]
+    b2 = b[IP_T]
+    rl -= a[o + 15] * b0 + a[o + 16] * b1 + a[o + 17] * b2
+    ru -= a[o + 18] * b0 + a[o + 19] * b1 + a[o + 20] * b2
+    b[2] = a[o] * b0 + a[o + 1] * b1 + a[o + 2] * b2
+    b[3] = a[o + 3] * b0 + a[o + 4] * b1 + a[o + 5] * b2
+    b[IP_T] = a[o + 6] * b0 + a[o + 7] * b1 + a[o + 8] * b2
+    # the hub
+    oh = _A_HUB
+    if a[oh] != 0.0:
+        rl, ru = ru, rl
+    ru -= a[oh + 3] * rl
+    hu = ru / a[oh + 4]
+    hl = (rl - a[oh + 2] * hu) / a[oh + 1]
+    b[l] = hl
+    b[u] = hu
+    # the leaves: x_leaf = A^-1 b_leaf - T x_hub
+    for j in range(4):
+        ix = 4 + 2 * j
+        oj = 12 * j
+        b[ix] -= a[oj + 4] * hl + a[oj + 5] * hu
+        b[ix + 1] -= a[oj + 6] * hl + a[oj + 7] * hu
+    b[2] -= a[o + 9] * hl + a[o + 12] * hu
+    b[3] -= a[o + 10] * hl + a[o + 13] * hu
+    b[IP_T] -= a[o + 11] * hl + a[o + 14] * hu
+
+
+@nb.njit(**_NO_RC)
+def _newton_solve(jac, piv, arw, dense, b):
+    """b <- jac^-1 b with whichever factor _be_solve made: dense LU (in jac, piv) or structured (arw)."""
+    if dense:
+        _lu_solve(jac, piv, b, N_STATES)
+    else:
+        _arrow_solve(jac, arw, b)
+
+
+@nb.njit(**_NO_RC)
 def to_solver(y, P, z):
     """Solver coordinates: the state with p_l, p_u replaced by their oil potentials."""
     for i in range(N_STATES):
@@ -106,7 +354,7 @@ def to_solver(y, P, z):
     z[IP_U] = oil_potential(y[IP_U], P)
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_NO_RC)
 def from_solver(z, P, y):
     for i in range(N_STATES):
         y[i] = z[i]
@@ -114,7 +362,7 @@ def from_solver(z, P, y):
     y[IP_U] = oil_pressure(z[IP_U], P)
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_NO_RC)
 def _residual(z, zold, dt, prescribed, f_m, P, tab, ytmp, f, g):
     """Backward-Euler residual g(z) in solver coordinates; f receives rhs at z. False if invalid.
 
@@ -136,8 +384,8 @@ def _residual(z, zold, dt, prescribed, f_m, P, tab, ytmp, f, g):
     return True
 
 
-@nb.njit(**_JIT)
-def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end, ydot):
+@nb.njit(**_NO_RC)
+def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end, ydot, ws):
     """One backward-Euler step from y over dt; solution in z (both physical). Newton works
     in solver coordinates (oil potentials), starting from the predictor y + dt ydot
     (ydot: the last step's mean rate; zeros for none). Returns Newton iterations, or -1.
@@ -145,19 +393,24 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
     In prescribed mode rows 0-1 are x_m = x_end, v_m = v_end, and w (in: dy/du at the
     step start, u = the step's rate) becomes dz/du, where x_end = x_step_start + u tau_end:
     implicit function theorem, J dz/du = (tau_end, 1, dy/du[2:]).
+
+    ws: scratch of at least BE_WORK floats (nothing is allocated here).
     """
     n = N_STATES
-    f = np.empty(n)
-    f2 = np.empty(n)
-    g = np.empty(n)
-    g2 = np.empty(n)
-    zt = np.empty(n)
-    yt = np.empty(n)
-    zold = np.empty(n)
-    jac = np.empty((n, n))
-    piv = np.empty(n, dtype=np.int64)
+    f = ws[_W_F:_W_F + n]
+    f2 = ws[_W_F2:_W_F2 + n]
+    g = ws[_W_G:_W_G + n]
+    g2 = ws[_W_G2:_W_G2 + n]
+    zt = ws[_W_ZT:_W_ZT + n]
+    yt = ws[_W_YT:_W_YT + n]
+    zold = ws[_W_ZOLD:_W_ZOLD + n]
+    zs = ws[_W_ZS:_W_ZS + n]
+    dz = ws[_W_DZ:_W_DZ + n]
+    dq = ws[_W_DQ:_W_DQ + 4]
+    piv = ws[_W_PIV:_W_PIV + n]
+    arw = ws[_W_ARW:_W_ARW + ARROW_WORK]
+    jac = ws[_W_JAC:_W_JAC + n * n].reshape((n, n))
     to_solver(y, P, zold)
-    zs = np.empty(n)
     for i in range(n):
         yt[i] = y[i] + dt * ydot[i]
     to_solver(yt, P, zs)
@@ -173,24 +426,29 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
         if not _residual(zs, zold, dt, prescribed, f_m, P, tab, yt, f, g):
             return -1
     norm = _scaled_norm(g, scale)
-    dz = np.empty(n)
+    # from here on yt = from_solver(zs) (the residual's physical state) at the top of each iteration
     fresh = False          # is jac evaluated at the current iterate?
     have_jac = False
     fresh_ok = False
+    dense = True           # which factor: dense LU in jac, or the structured one in arw
     for it in range(NEWTON_MAXIT):
         if not have_jac or not fresh_ok:
             # simplified Newton: the matrix is rebuilt only when convergence slows
             if ANALYTIC_JACOBIAN:
-                jacobian_analytic(zs, dt, prescribed, P, tab, jac)
-                if not _lu_factor(jac, piv, n):
+                _jacobian_into(zs, yt, dt, prescribed, P, tab, jac, dq)
+                # prescribed mode: the structured solve, unless a leaf or the hub is singular
+                dense = not (prescribed and _arrow_factor(jac, arw))
+                if dense and not _lu_factor(jac, piv, n):
                     return -1
-            elif not _jacobian(zs, zold, dt, prescribed, f_m, P, tab, scale, g, jac, piv, zt, yt, f2, g2):
-                return -1
+            else:
+                if not _jacobian(zs, zold, dt, prescribed, f_m, P, tab, scale, g, jac, piv, zt, yt, f2, g2, dz):
+                    return -1
+                from_solver(zs, P, yt)
             have_jac = True
             fresh = True
         for i in range(n):
             dz[i] = -g[i]
-        _lu_solve(jac, piv, dz, n)
+        _newton_solve(jac, piv, arw, dense, dz)
         step = _scaled_norm(dz, scale)
         if not math.isfinite(step):
             return -1
@@ -212,6 +470,7 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
             if fresh:
                 return -1
             fresh_ok = False      # retry this iterate with a new matrix
+            from_solver(zs, P, yt)
             continue
         for i in range(n):
             zs[i] = zt[i]
@@ -227,8 +486,9 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
                 # the last matrix was built one (converged) iterate ago
                 w[0] = tau_end
                 w[1] = 1.0
-                _lu_solve(jac, piv, w, n)
-            from_solver(zs, P, z)
+                _newton_solve(jac, piv, arw, dense, w)
+            for i in range(n):
+                z[i] = yt[i]          # = from_solver(zs)
             return it + 1
     return -1
 
@@ -261,11 +521,11 @@ _ROWS_OF = np.array([
 ], dtype=np.int64)
 
 
-@nb.njit(**_JIT)
-def _jacobian(zs, zold, dt, prescribed, f_m, P, tab, scale, g, jac, piv, zt, yt, f2, g2):
-    """Finite-difference Jacobian of the residual at zs (residual g there), LU-factored in place."""
+@nb.njit(**_NO_RC)
+def _jacobian(zs, zold, dt, prescribed, f_m, P, tab, scale, g, jac, piv, zt, yt, f2, g2, hs):
+    """Finite-difference Jacobian of the residual at zs (residual g there), LU-factored in place;
+    zt, yt, f2, g2, hs: scratch."""
     n = N_STATES
-    hs = np.empty(n)
     for i in range(n):
         for k in range(n):
             jac[i, k] = 0.0
@@ -304,9 +564,15 @@ def _jacobian(zs, zold, dt, prescribed, f_m, P, tab, scale, g, jac, piv, zt, yt,
 def jacobian_analytic(zs, dt, prescribed, P, tab, jac):
     """d(residual)/dz at zs (solver coordinates), written out from model.rhs; see
     tests/damper/test_hydraulic_integrators.py for its check against finite differences."""
-    n = N_STATES
-    y = np.empty(n)
+    y = np.empty(N_STATES)
     from_solver(zs, P, y)
+    _jacobian_into(zs, y, dt, prescribed, P, tab, jac, np.empty(4))
+
+
+@nb.njit(**_NO_RC)
+def _jacobian_into(zs, y, dt, prescribed, P, tab, jac, dq_dx):
+    """jacobian_analytic given y = from_solver(zs) (the residual has it) and scratch dq_dx (4)."""
+    n = N_STATES
     for i in range(n):
         for k in range(n):
             jac[i, k] = 0.0
@@ -367,7 +633,8 @@ def jacobian_analytic(zs, dt, prescribed, P, tab, jac):
     # oil chambers (rows in the oil potential)
     cd = P[K_CD]
     dp = p_l - p_u
-    dq_dx = np.zeros(4)
+    for j in range(4):
+        dq_dx[j] = 0.0
     if dp > 0.0:
         a_1 = open_area(0, y[4], P, tab) + open_area(2, y[8], P, tab) + P[K_ABLEED]
         qn = cd * a_1 * phi(dp, P)
@@ -420,7 +687,7 @@ def jacobian_analytic(zs, dt, prescribed, P, tab, jac):
         jac[1, 1] = 1.0
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_NO_RC)
 def _scaled_norm(v, scale):
     m = 0.0
     for i in range(v.shape[0]):
@@ -430,19 +697,24 @@ def _scaled_norm(v, scale):
     return m
 
 
-@nb.njit(**_JIT)
-def advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, scale, sens_out, ydot):
+@nb.njit(**_NO_RC)
+def advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, scale, sens_out, ydot, ws):
     """Advance y in place over dt with the piston moving at v_end, ending at x_end.
 
     nsub backward-Euler substeps (the piston interpolated linearly from y[0] to
     x_end); a substep whose Newton fails is halved, up to MAX_HALVINGS times. Returns
     False if it could not converge. sens_out[0] = d(force at the end)/d(v_end) of the
     whole step, chained through the substeps. ydot (in/out): the predictor rate, updated
-    to this step's mean rate of change.
+    to this step's mean rate of change. ws: scratch of at least PRESCRIBED_WORK floats.
     """
-    z = np.empty(N_STATES)
-    w = np.zeros(N_STATES)
-    y_start = y.copy()
+    z = ws[_P_Z:_P_Z + N_STATES]
+    w = ws[_P_W:_P_W + N_STATES]
+    y_start = ws[_P_Y0:_P_Y0 + N_STATES]
+    wt = ws[_P_WT:_P_WT + N_STATES]
+    wbe = ws[_P_BE:]
+    for i in range(N_STATES):
+        w[i] = 0.0
+        y_start[i] = y[i]
     x0 = y[0]
     use_pred = True
     h = dt / nsub
@@ -455,8 +727,9 @@ def advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, scale, sens_out, ydot)
             hh = min(h / (1 << level), h - done)
             xs = y[0]
             xe_sub = xs + (xe - xs) * hh / (h - done)
-            wt = w.copy()
-            it = _be_solve(y, hh, True, 0.0, xe_sub, v_end, P, tab, scale, z, wt, tau + hh, ydot)
+            for i in range(N_STATES):
+                wt[i] = w[i]
+            it = _be_solve(y, hh, True, 0.0, xe_sub, v_end, P, tab, scale, z, wt, tau + hh, ydot, wbe)
             if it < 0 and use_pred:
                 use_pred = False          # retry without the predictor before halving
                 for i in range(N_STATES):
@@ -479,18 +752,21 @@ def advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, scale, sens_out, ydot)
     return True
 
 
-@nb.njit(**_JIT)
+@nb.njit(**_NO_RC)
 def advance_buffer(buf, dt, x_end, v_end, nsub, P, tab):
     """advance_prescribed on buf[:16], then buf[16] = force, buf[17] = max(0, d force / d rate);
-    buf[18:34] carries the predictor rate between steps.
+    buf[18:34] carries the predictor rate between steps, buf[34:BUF_SIZE] is the workspace.
 
-    One compiled call per physics step with few arguments: the Python wrapper's cost
-    is mostly argument unboxing."""
+    One compiled call per physics step with few arguments (the Python wrapper's cost
+    is mostly argument unboxing), and no allocation."""
+    if buf.shape[0] < BUF_SIZE:
+        raise ValueError("advance_buffer: buf must hold integrate.BUF_SIZE floats")
     y = buf[:N_STATES]
-    sens = np.zeros(1)
-    ok = advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, _SCALE_C, sens, buf[N_STATES + 2:])
-    buf[N_STATES] = y[IP_L] * P[K_A1] - y[IP_B] * P[K_A2] - P[K_PA] * P[K_A3]
-    buf[N_STATES + 1] = max(0.0, sens[0])
+    sens = buf[BUF_SENS:BUF_SENS + 1]
+    ok = advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, _SCALE_C, sens, buf[BUF_YDOT:BUF_YDOT + N_STATES],
+                            buf[BUF_WORK:])
+    buf[BUF_FORCE] = y[IP_L] * P[K_A1] - y[IP_B] * P[K_A2] - P[K_PA] * P[K_A3]
+    buf[BUF_SENS] = max(0.0, buf[BUF_SENS])
     return ok
 
 
@@ -503,6 +779,7 @@ def run_force_sine(y, t0, t_eval, nsub, f0, omega, phase, P, tab, scale, out):
     z = np.empty(N_STATES)
     w = np.zeros(N_STATES)
     ydot = np.zeros(N_STATES)
+    ws = np.empty(BE_WORK)
     t = t0
     for k in range(t_eval.shape[0]):
         t_target = t_eval[k]
@@ -516,7 +793,7 @@ def run_force_sine(y, t0, t_eval, nsub, f0, omega, phase, P, tab, scale, out):
                     hh = min(h / (1 << level), h - done)
                     te = t + done + hh
                     f_m = f0 * math.sin(omega * te + phase)
-                    it = _be_solve(y, hh, False, f_m, 0.0, 0.0, P, tab, scale, z, w, 0.0, ydot)
+                    it = _be_solve(y, hh, False, f_m, 0.0, 0.0, P, tab, scale, z, w, 0.0, ydot, ws)
                     if it < 0 and use_pred:
                         use_pred = False
                         for i in range(N_STATES):

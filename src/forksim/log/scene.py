@@ -116,8 +116,10 @@ def terrain_mesh(x_m, z_m, width_m: float) -> tuple[np.ndarray, np.ndarray]:
         raise LogError(f"terrain: x_m and z_m must be equal 1-D arrays of >= 2 samples, got {x.shape} and {z.shape}")
     if x.size > MAX_TERRAIN_SAMPLES:
         stride = int(np.ceil(x.size / MAX_TERRAIN_SAMPLES))
-        keep = np.r_[np.arange(0, x.size, stride), x.size - 1]
-        x, z = x[np.unique(keep)], z[np.unique(keep)]
+        keep = np.arange(0, x.size, stride)
+        if keep[-1] != x.size - 1:  # always end at the course's end
+            keep = np.r_[keep, x.size - 1]
+        x, z = x[keep], z[keep]
     n = x.size
     half = width_m / 2
     verts = np.empty((2 * n, 3))

@@ -27,8 +27,9 @@ from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
 from forksim.errors import LogError
 from forksim.log import events as _events
-from forksim.log.schemas import (BlockEncoder, FrameTransformsEncoder, SampleEncoder, build_channel_schema,
-                                 message_stem)
+from forksim.log.bulk import BulkMessages
+from forksim.log import records as _records
+from forksim.log.schemas import FrameTransformsEncoder, build_channel_schema, message_stem
 
 #: MCAP metadata record written by the writer itself (format and rates).
 FORMAT_RECORD = "forksim.log"
@@ -52,33 +53,41 @@ FORK_SAMPLE_RATE_HZ = 100.0
 DEFAULT_SAMPLE_RATE_HZ = 10.0
 #: /tf rate: chosen above a video's 30 fps and smooth in Foxglove's 3D panel; ~5 us per message.
 POSE_RATE_HZ = 50.0
+#: Samples per Block message by default: one simulated second at the default 1 ms step.
+BLOCK_SAMPLES = 1000
 #: Terrain mesh width: chosen wider than the course corridor the ride allows (0.5 m either side).
 SCENE_WIDTH_M = 3.0
 #: Attachments the writer adds with the scene (for `replay --video`).
 MODEL_ATTACHMENT = "model.mjb"
+_AT_START = np.zeros(1, dtype=np.int64)  # the Block record's offset in an emit's records
 TERRAIN_ATTACHMENT = "terrain.npz"
 
 
 class _Channel:
     """One telemetry channel's buffer and encoders."""
 
-    __slots__ = ("topic", "schema", "values", "t_ns", "n", "capacity", "block_id", "sample_id",
-                 "block_enc", "sample_enc", "period_ns", "last_bin")
+    __slots__ = ("topic", "schema", "values", "bits", "t_ns", "n", "capacity", "block_id", "sample_id",
+                 "period_ns", "last_bin", "out", "sample_t", "sample_at", "columns", "column_bytes")
 
     def __init__(self, topic, schema, capacity, block_id, sample_id, period_ns):
         self.topic = topic
         self.schema = schema
         k = len(schema.field_names)
         self.values = np.zeros((capacity, k), dtype=np.float64)
+        self.bits = self.values.view(np.uint64)  # what the record encoder copies
         self.t_ns = np.zeros(capacity, dtype=np.int64)
         self.n = 0
         self.capacity = capacity
         self.block_id = block_id
         self.sample_id = sample_id
-        self.block_enc = BlockEncoder(k)
-        self.sample_enc = SampleEncoder(k)
         self.period_ns = period_ns
-        self.last_bin = None
+        self.last_bin = -1  # sample period of the last emitted sample; none yet
+        # one emit's records: the Block message and its decimated Sample messages
+        self.out = np.empty(_records.capacity_bytes(capacity, k), dtype=np.uint8)
+        self.sample_t = np.empty(capacity, dtype=np.int64)
+        self.sample_at = np.empty(capacity, dtype=np.int64)
+        self.columns = np.empty((k + 1, capacity), dtype=np.uint64)
+        self.column_bytes = self.columns.view(np.uint8)
 
 
 def _timestamp(t_ns: int) -> Timestamp:
@@ -105,8 +114,8 @@ class RideLogWriter:
     path: the .mcap file (parent folders are created).
     metadata: MCAP metadata records, {record name: {key: value}}, written first.
     flush_period_s: simulated time between forced chunk ends (crash safety).
-    block_samples: samples per full-rate Block message (0.5 s at a 1 ms step; fewer, larger
-        messages cost less: each message costs ~4 us in mcap's Writer plus its encoding).
+    block_samples: samples per full-rate Block message (1 s at a 1 ms step, one per chunk;
+        fewer, larger messages cost less: each emit costs ~30 us of Python and encoding).
     sample_rate_hz: default rate of the decimated per-sample `<topic>/samples` channels.
     fork_sample_rate_hz: that rate for a topic named "fork" (or "/fork").
     pose_rate_hz: rate of the `/tf` FrameTransforms.
@@ -115,7 +124,7 @@ class RideLogWriter:
     """
 
     def __init__(self, path, metadata: dict[str, dict[str, str]], *, flush_period_s: float = 1.0,
-                 block_samples: int = 500, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
+                 block_samples: int = BLOCK_SAMPLES, sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ,
                  fork_sample_rate_hz: float = FORK_SAMPLE_RATE_HZ, pose_rate_hz: float = POSE_RATE_HZ,
                  compression: str = "none"):
         for name, value, low in (("flush_period_s", flush_period_s, 0.0), ("sample_rate_hz", sample_rate_hz, 0.0),
@@ -152,6 +161,7 @@ class RideLogWriter:
         # chunk_size is a backstop only: chunks end on simulated time (flush_period_s).
         self._mcap = Writer(self._file, chunk_size=16 * 1024 * 1024, compression=comp[compression])
         self._mcap.start(profile=PROFILE, library="forksim")
+        self._bulk = BulkMessages(self._mcap)
         self._mcap.add_metadata(FORMAT_RECORD, {
             "format_version": FORMAT_VERSION,
             "flush_period_s": repr(flush_period_s),
@@ -239,6 +249,11 @@ class RideLogWriter:
                 self._flush_through(int(t[i]))
             j = i + int(np.searchsorted(t[i:], self._next_flush_ns, side="left"))  # rows before the next flush
             while i < j:
+                if ch.n == 0 and j - i >= ch.capacity:  # a whole block: encoded from the caller's rows
+                    c = ch.capacity
+                    self._emit_rows(ch, t[i:i + c], v[i:i + c].view(np.uint64))
+                    i += c
+                    continue
                 m = min(j - i, ch.capacity - ch.n)
                 ch.values[ch.n:ch.n + m] = v[i:i + m]
                 ch.t_ns[ch.n:ch.n + m] = t[i:i + m]
@@ -265,26 +280,16 @@ class RideLogWriter:
         """
         if t_ns < self._next_pose_ns:
             return
-        self._check_open()
-        if t_ns >= self._next_flush_ns:
-            self._flush_through(t_ns)
-        self._next_pose_ns = (t_ns // self._pose_period_ns + 1) * self._pose_period_ns
-        names = tuple(body_names)
-        if self._tf_encoder is None or self._tf_encoder.body_names != names:
-            self._tf_encoder = FrameTransformsEncoder(names)
-        data = self._tf_encoder.encode(t_ns, pos, quat_wxyz)
-        if self._tf_channel is None:
-            self._tf_channel = self._foxglove_channel(TF_TOPIC, FrameTransforms)
-        self._mcap.add_message(self._tf_channel, int(t_ns), data, int(t_ns))
+        self.write_poses_many([t_ns], body_names, np.asarray(pos)[None], np.asarray(quat_wxyz)[None])
 
     def write_poses_many(self, t_ns, body_names: Sequence[str], pos, quat_wxyz) -> None:
         """Many write_poses() calls at once: t_ns (m,) increasing, pos (m, n, 3), quat_wxyz (m, n, 4).
 
         The same log as m write_poses() calls (same decimation, same flushes), with the m
-        FrameTransforms encoded in one vectorised pass.
+        FrameTransforms encoded in one compiled call.
         """
         self._check_open()
-        t_list = [int(t) for t in np.asarray(t_ns, dtype=np.int64).reshape(-1).tolist()]
+        t_list = np.asarray(t_ns, dtype=np.int64).reshape(-1).tolist()
         names = tuple(body_names)
         pos = np.asarray(pos, dtype=np.float64)
         quat = np.asarray(quat_wxyz, dtype=np.float64)
@@ -302,25 +307,43 @@ class RideLogWriter:
         self._next_pose_ns = nxt
         if self._tf_encoder is None or self._tf_encoder.body_names != names:
             self._tf_encoder = FrameTransformsEncoder(names)
-        kt = [t_list[i] for i in keep]
-        datas = self._tf_encoder.encode_many(kt, pos[keep], quat[keep])
         if self._tf_channel is None:
             self._tf_channel = self._foxglove_channel(TF_TOPIC, FrameTransforms)
-        add, cid = self._mcap.add_message, self._tf_channel
-        for t, data in zip(kt, datas):
-            if t >= self._next_flush_ns:
-                self._flush_through(t)
-            add(cid, t, data, t)
+        kt = np.asarray([t_list[i] for i in keep], dtype=np.int64)
+        if len(keep) < len(t_list):
+            pos, quat = pos[keep], quat[keep]
+        records, at = self._tf_encoder.records(self._tf_channel, kt, pos, quat)
+        i = 0
+        while i < kt.size:  # in runs that end where a chunk must close
+            if kt[i] >= self._next_flush_ns:
+                self._flush_through(int(kt[i]))
+            j = i + int(np.searchsorted(kt[i:], self._next_flush_ns, side="left"))
+            self._bulk.add_records(records[at[i]:at[j]], ((self._tf_channel, kt[i:j], at[i:j] - at[i]),))
+            i = j
 
     def event(self, t_ns: int, kind: str, message: str) -> None:
         """Log a discrete event (lockout engaged/released, qr open, bottom-out, airtime, ...) as foxglove.Log."""
+        self.events([(t_ns, kind, message)])
+
+    def events(self, items: Sequence[tuple[int, str, str]]) -> None:
+        """Many event() calls at once: (t_ns, kind, message) in time order."""
         self._check_open()
-        if t_ns >= self._next_flush_ns:
-            self._flush_through(t_ns)
+        if not items:
+            return
         if self._events_channel is None:
             self._events_channel = self._foxglove_channel(EVENTS_TOPIC, Log)
-        msg = Log(timestamp=_timestamp(t_ns), level=_events.level_of(kind), message=str(message), name=str(kind))
-        self._mcap.add_message(self._events_channel, int(t_ns), msg.SerializeToString(), int(t_ns))
+        t = np.asarray([int(i[0]) for i in items], dtype=np.int64)
+        if np.any(np.diff(t) < 0):
+            raise LogError("events: times must be in order")
+        datas = [Log(timestamp=_timestamp(ti), level=_events.level_of(kind), message=str(message),
+                     name=str(kind)).SerializeToString() for ti, (_, kind, message) in zip(t.tolist(), items)]
+        i = 0
+        while i < t.size:  # in runs that end where a chunk must close
+            if t[i] >= self._next_flush_ns:
+                self._flush_through(int(t[i]))
+            j = i + int(np.searchsorted(t[i:], self._next_flush_ns, side="left"))
+            self._bulk.add_many(self._events_channel, t[i:j], datas[i:j])
+            i = j
 
     def set_scene(self, mj_model, terrain, *, width_m: float = SCENE_WIDTH_M) -> None:
         """Write the static scene once: bike/rider geoms per body frame and the terrain mesh.
@@ -346,27 +369,19 @@ class RideLogWriter:
             raise LogError(f"{self.path}: the log writer is closed")
 
     def _emit(self, ch: _Channel) -> None:
+        """The buffered samples as one Block message plus the decimated Sample messages (the first
+        sample of each sample period), encoded in one compiled call (forksim.log.records)."""
         n = ch.n
         if n == 0:
             return
-        t = ch.t_ns[:n]
-        v = ch.values[:n]
-        t0 = int(t[0])
-        self._mcap.add_message(ch.block_id, t0, ch.block_enc.encode(t, v), t0)
-        # decimated copy: the first sample in each sample period
-        bins = t // ch.period_ns
-        keep = np.empty(n, dtype=bool)
-        keep[0] = ch.last_bin is None or bins[0] != ch.last_bin
-        np.not_equal(bins[1:], bins[:-1], out=keep[1:])
-        ch.last_bin = int(bins[-1])
-        idx = np.flatnonzero(keep)
-        if idx.size:
-            ts = t[idx]
-            add = self._mcap.add_message
-            sid = ch.sample_id
-            for ti, data in zip(ts.tolist(), ch.sample_enc.encode(ts, v[idx])):
-                add(sid, ti, data, ti)
+        self._emit_rows(ch, ch.t_ns[:n], ch.bits[:n])
         ch.n = 0
+
+    def _emit_rows(self, ch: _Channel, t: np.ndarray, bits: np.ndarray) -> None:
+        size, m, ch.last_bin = _records.encode_emit(t, bits, ch.period_ns, ch.last_bin, ch.block_id, ch.sample_id,
+                                                    ch.out, ch.sample_t, ch.sample_at, ch.columns, ch.column_bytes)
+        self._bulk.add_records(ch.out[:size], ((ch.block_id, t[:1], _AT_START),
+                                               (ch.sample_id, ch.sample_t[:m], ch.sample_at[:m])))
 
     def _flush_through(self, t_ns: int) -> None:
         """End the chunk: everything before t_ns goes to the file."""
@@ -378,7 +393,7 @@ class RideLogWriter:
         """Emit all buffered samples and close the current chunk (bytes reach the OS)."""
         for ch in self._channels:
             self._emit(ch)
-        self._mcap.flush()
+        self._bulk.flush()
 
     def close(self) -> None:
         """Write the remaining samples, the index and the footer; safe to call twice."""
