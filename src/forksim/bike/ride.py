@@ -489,6 +489,11 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
                        mininterval=0.5, leave=False)
         kargs = ride.kernel_args(kt)
         fused = forkstep.FusedFork(coupling, dt) if (fuse and forkstep.fusable(damper, ride.spring)) else None
+        if bar is not None:  # numba compiles the step kernels once per install (~15 s), loads them after
+            bar.set_description_str(f"ride {config.terrain} (loading compiled kernels)")
+        _load_kernels(kargs, fused, fd_t, logger.capture_arrays() if logger is not None and fused else None)
+        if bar is not None:
+            bar.set_description_str(f"ride {config.terrain}")
         pose = logger.capture_pose if logger is not None else None
         pose_every = logger.pose_every if logger is not None else n_steps + 1
         n = 0
@@ -537,6 +542,21 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
     if bar is not None:
         bar.close()
     return RideResult(summary=summary, telemetry=telemetry, config=config, metadata=metadata)
+
+
+def _load_kernels(kargs, fused, fd_t, poses) -> None:
+    """Compile (first run) or load from numba's cache the kernels the steps call, for these
+    argument types, without running them: what the first step would do, before the progress bar
+    starts counting."""
+    import numba
+
+    def load(dispatcher, args):
+        dispatcher.compile(tuple(numba.typeof(a) for a in args))
+
+    load(kn.pre_step, (0,) + tuple(kargs))
+    if fused is not None:
+        load(forkstep.fork_before, fused.before_args)
+        load(forkstep.fork_after_bound, (0, fused.bound(fd_t, poses)))
 
 
 def _steps_fused(m, d, n0, n1, kargs, fused, fd_t, poses):
