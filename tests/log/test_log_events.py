@@ -41,6 +41,9 @@ def test_events_are_written_before_the_ride_ends(tmp_path, monkeypatch):
             if len(calls) == 7:
                 raise KeyboardInterrupt
 
+        def set_description_str(self, desc):
+            pass
+
         def close(self):
             pass
 
