@@ -130,20 +130,14 @@ def _as_pointer(typingctx, address):
 
 
 @numba.njit(cache=True, inline="always")
-def _vector(A, k):
-    """The float64 vector whose address and length are A[k], A[k + 1]."""
-    return numba.carray(_as_pointer(A[k]), (A[k + 1],), np.float64)
+def _vector(A, k, dtype=np.float64):
+    """The vector of dtype whose address and length are A[k], A[k + 1]."""
+    return numba.carray(_as_pointer(A[k]), (A[k + 1],), dtype)
 
 
 #: Where the pose capture starts in fork_after_bound's address array (after fork_after's arrays):
 #: every k steps (0: none), then xpos, xquat, the pose buffers, the step buffer and the count.
 A_CAPTURE = 21
-
-
-@numba.njit(cache=True, inline="always")
-def _ints(A, k):
-    """The int64 vector whose address and length are A[k], A[k + 1]."""
-    return numba.carray(_as_pointer(A[k]), (A[k + 1],), np.int64)
 
 
 @numba.njit(cache=True)  # builds array views: needs reference counting
@@ -152,7 +146,7 @@ def _capture_poses(n, A):
     Python capture does when the fork is not fused)."""
     xpos, xquat = _vector(A, A_CAPTURE + 1), _vector(A, A_CAPTURE + 3)
     pos, quat = _vector(A, A_CAPTURE + 5), _vector(A, A_CAPTURE + 7)
-    steps, count = _ints(A, A_CAPTURE + 9), _ints(A, A_CAPTURE + 11)
+    steps, count = _vector(A, A_CAPTURE + 9, np.int64), _vector(A, A_CAPTURE + 11, np.int64)
     k = count[0]
     if k >= steps.shape[0]:
         return False
@@ -173,6 +167,8 @@ def fork_after_bound(n, A):
     numba's dispatcher costs ~90 ns per array argument on every call; one array of addresses
     instead of nine saves ~0.8 us of a ~20 us physics step, and capturing poses here saves a
     Python call per capture."""
+    # A: qpos, qvel, damping, qfrc, buf, P (address, length) at 0-11; tab (address, 3 dims) at
+    # 12-15; F at 16-17; tel (address, 2 dims) at 18-20 -- after_args' order; then the capture
     tab = numba.carray(_as_pointer(A[12]), (A[13], A[14], A[15]), np.float64)
     tel = numba.carray(_as_pointer(A[18]), (A[19], A[20]), np.float64)
     status = fork_after(n, _vector(A, 0), _vector(A, 2), _vector(A, 4), _vector(A, 6), _vector(A, 8),
@@ -274,13 +270,13 @@ class FusedFork:
 
     def error(self, status: int, time_s: float) -> Exception:
         """The SimulationDiverged that ForkCoupling would have raised for this status."""
+        if status == POSES_FULL:  # a bug, not the ride: the log's buffer is sized for a pass of steps
+            return RuntimeError("fork step: more pose captures than the log's pose buffer holds")
         c = self.coupling
         x = float(c.data.qpos[c.qpos_adr])
         v = float(c.data.qvel[c.dof])
         xd = min(max(x, self.range[0]), self.range[1])
         cause = f"fork step status {status}"
-        if status == POSES_FULL:  # a bug, not the ride: the log's buffer is sized for a pass of steps
-            return RuntimeError("fork step: more pose captures than the log's pose buffer holds")
         try:
             if status == SPRING_BAD:
                 self.spring.force_n(x)

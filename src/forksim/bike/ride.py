@@ -489,9 +489,11 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
                        mininterval=0.5, leave=False)
         kargs = ride.kernel_args(kt)
         fused = forkstep.FusedFork(coupling, dt) if (fuse and forkstep.fusable(damper, ride.spring)) else None
+        # the compiled fork step's arrays by address, with the log's pose capture when logging
+        bound = fused.bound(fd_t, logger.capture_arrays() if logger is not None else None) if fused else None
         if bar is not None:  # numba compiles the step kernels once per install (~15 s), loads them after
             bar.set_description_str(f"ride {config.terrain} (loading compiled kernels)")
-        _load_kernels(kargs, fused, fd_t, logger.capture_arrays() if logger is not None and fused else None)
+        _load_kernels(kargs, fused, bound)
         if bar is not None:
             bar.set_description_str(f"ride {config.terrain}")
         pose = logger.capture_pose if logger is not None else None
@@ -500,8 +502,7 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
         while n < n_steps:
             end = min(n + _BLOCK_STEPS, n_steps)
             if fused is not None:
-                poses = logger.capture_arrays() if logger is not None else None
-                status, n_done = _steps_fused(m, d, n, end, kargs, fused, fd_t, poses)
+                status, n_done = _steps_fused(m, d, n, end, kargs, fused, bound)
             else:
                 status, n_done = _steps_coupled(m, d, n, end, kargs, coupling, ride, dt, fork_t, dmp_t, pose,
                                                 pose_every)
@@ -544,7 +545,7 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
     return RideResult(summary=summary, telemetry=telemetry, config=config, metadata=metadata)
 
 
-def _load_kernels(kargs, fused, fd_t, poses) -> None:
+def _load_kernels(kargs, fused, bound) -> None:
     """Compile (first run) or load from numba's cache the kernels the steps call, for these
     argument types, without running them: what the first step would do, before the progress bar
     starts counting."""
@@ -556,16 +557,15 @@ def _load_kernels(kargs, fused, fd_t, poses) -> None:
     load(kn.pre_step, (0,) + tuple(kargs))
     if fused is not None:
         load(forkstep.fork_before, fused.before_args)
-        load(forkstep.fork_after_bound, (0, fused.bound(fd_t, poses)))
+        load(forkstep.fork_after_bound, (0, bound))
 
 
-def _steps_fused(m, d, n0, n1, kargs, fused, fd_t, poses):
-    """Steps [n0, n1) with the compiled fork (forkstep), which also captures the log's poses
-    (poses: _LogPump.capture_arrays(), or None). Returns (status, steps done)."""
+def _steps_fused(m, d, n0, n1, kargs, fused, bound):
+    """Steps [n0, n1) with the compiled fork (forkstep), its arrays bound = fused.bound(...), which
+    also captures the log's poses when logging. Returns (status, steps done)."""
     step1, step2, pre = mujoco.mj_step1, mujoco.mj_step2, kn.pre_step
     before, after = forkstep.fork_before, forkstep.fork_after_bound
     bargs = fused.before_args
-    bound = fused.bound(fd_t, poses)
     n = n0
     try:
         # the fork's force for step n0 (each fork_after then sets the next step's)
@@ -655,8 +655,9 @@ class _LogPump:
     def __init__(self, writer, ride: Ride, state_names, kt, fork_t, dmp_t, t_kernel_ns, t_fork_ns):
         self.w = writer
         self.ride = ride
-        self.kt, self.fork_t, self.dmp_t = kt, fork_t, dmp_t
+        self.fork_t, self.dmp_t = fork_t, dmp_t
         self.tk, self.tf = t_kernel_ns, t_fork_ns
+        self._dt_ns = int(round(ride.config.dt_s * 1e9))
         writer.set_scene(ride.model, ride.terrain)
         self.h = {}
         for topic, fields in (("/tire", kn.TIRE_FIELDS), ("/bike", kn.BIKE_FIELDS), ("/rider", kn.RIDER_FIELDS),
@@ -712,7 +713,7 @@ class _LogPump:
         if poses and k:
             ids = self.pose_ids
             t = self.tf[self._pose_step[:k]]
-            self.w.write_poses_many(t, POSE_BODIES, self._pose_pos[:k][:, ids], self._pose_quat[:k][:, ids])
+            w.write_poses_many(t, POSE_BODIES, self._pose_pos[:k][:, ids], self._pose_quat[:k][:, ids])
             self._n_poses[0] = 0
         self._events(n, final)
 
@@ -739,7 +740,7 @@ class _LogPump:
         closes or the ride ends (final)."""
         if n <= 0:
             return
-        dt_ns = int(self.tk[1] - self.tk[0]) if self.tk.size > 1 else 1
+        dt_ns = self._dt_ns
         w0 = max(0, self._events_done_ns // dt_ns - 2)
         window = {topic: {f: a[w0:n] for f, a in fields.items()} for topic, fields in self._event_fields.items()}
         horizon = 2 ** 63 - 1 if final else n * dt_ns  # the earliest time a later row can add (row n's)

@@ -189,7 +189,7 @@ class BulkMessages:
             if index is None:
                 index = c.message_indices[cid] = _ArrayMessageIndex(cid)
             if isinstance(index, _ArrayMessageIndex):
-                index.add(t, at + offset0 if offset0 else at)
+                index.add(t, at + offset0)
             else:  # opened by add_message in this chunk
                 index.records.extend(zip(np.asarray(t).tolist(), (np.asarray(at) + offset0).tolist()))
             c.num_messages += m

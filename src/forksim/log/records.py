@@ -21,8 +21,8 @@ import numpy as np
 
 from forksim.jit import NO_REFCOUNT
 
-_WIRE_I64 = 1  # fixed 64-bit: double, sfixed64
-_WIRE_LEN = 2  # length-delimited: packed repeated fields
+WIRE_I64 = 1  # protobuf wire types: fixed 64-bit (double, sfixed64)
+WIRE_LEN = 2  # length-delimited (packed repeated fields, strings, sub-messages)
 #: MCAP Message record: opcode (1), record length (8), then channel (2), sequence (4),
 #: log time (8), publish time (8) before the payload.
 HEADER_BYTES = 31
@@ -84,7 +84,7 @@ def sample_payload_bytes(n_fields):
     """Bytes of one Sample message of n_fields (+ t_ns) fields."""
     size = 0
     for f in range(1, n_fields + 2):
-        size += varint_size((f << 3) | _WIRE_I64) + 8
+        size += varint_size((f << 3) | WIRE_I64) + 8
     return size
 
 
@@ -93,7 +93,7 @@ def block_payload_bytes(n_samples, n_fields):
     size = 0
     length = varint_size(8 * n_samples)
     for f in range(1, n_fields + 2):
-        size += varint_size((f << 3) | _WIRE_LEN) + length + 8 * n_samples
+        size += varint_size((f << 3) | WIRE_LEN) + length + 8 * n_samples
     return size
 
 
@@ -122,7 +122,7 @@ def encode_emit(t_ns, bits, period_ns, last_bin, block_channel, sample_channel, 
             columns[j + np.uint64(1), i] = bits[i, j]
     p = _put_header(out, 0, block_channel, t_ns[0], block_payload_bytes(n, k))
     for f in range(1, k + 2):
-        p = _put_varint(out, p, (f << 3) | _WIRE_LEN)
+        p = _put_varint(out, p, (f << 3) | WIRE_LEN)
         p = _put_varint(out, p, 8 * n)
         p = _put_bytes(out, p, column_bytes[f - 1], 0, 8 * n)
     sample_bytes = sample_payload_bytes(k)
@@ -138,7 +138,7 @@ def encode_emit(t_ns, bits, period_ns, last_bin, block_channel, sample_channel, 
         m += 1
         p = _put_header(out, p, sample_channel, t_ns[i], sample_bytes)
         for f in range(1, k + 2):
-            p = _put_varint(out, p, (f << 3) | _WIRE_I64)
+            p = _put_varint(out, p, (f << 3) | WIRE_I64)
             p = _put_le(out, p, np.uint64(t_ns[i]) if f == 1 else bits[i, f - 2], 8)
     return p, m, prev
 

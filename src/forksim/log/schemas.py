@@ -30,6 +30,8 @@ import numpy as np
 from google.protobuf import descriptor_pb2
 
 from forksim.errors import LogError
+from forksim.log import records as rec
+from forksim.log.records import WIRE_I64, WIRE_LEN
 
 PACKAGE = "forksim.log"
 #: Field name reserved for the sample times (integer nanoseconds, MCAP convention).
@@ -37,8 +39,6 @@ TIME_FIELD = "t_ns"
 #: Names the reader adds to every channel; not allowed as channel fields.
 RESERVED_FIELDS = (TIME_FIELD, "t_s")
 
-_WIRE_I64 = 1  # fixed 64-bit: double, sfixed64
-_WIRE_LEN = 2  # length-delimited: packed repeated fields
 
 _F = descriptor_pb2.FieldDescriptorProto
 
@@ -148,17 +148,15 @@ class FrameTransformsEncoder:
         from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
         from google.protobuf.timestamp_pb2 import Timestamp
 
-        from forksim.log import records as rec
-
-        keys = {rec.TAG_TRANSFORMS: (FrameTransforms, "transforms", _WIRE_LEN),
-                rec.TAG_TIMESTAMP: (FrameTransform, "timestamp", _WIRE_LEN),
-                rec.TAG_PARENT: (FrameTransform, "parent_frame_id", _WIRE_LEN),
-                rec.TAG_CHILD: (FrameTransform, "child_frame_id", _WIRE_LEN),
-                rec.TAG_TRANSLATION: (FrameTransform, "translation", _WIRE_LEN),
-                rec.TAG_ROTATION: (FrameTransform, "rotation", _WIRE_LEN),
+        keys = {rec.TAG_TRANSFORMS: (FrameTransforms, "transforms", WIRE_LEN),
+                rec.TAG_TIMESTAMP: (FrameTransform, "timestamp", WIRE_LEN),
+                rec.TAG_PARENT: (FrameTransform, "parent_frame_id", WIRE_LEN),
+                rec.TAG_CHILD: (FrameTransform, "child_frame_id", WIRE_LEN),
+                rec.TAG_TRANSLATION: (FrameTransform, "translation", WIRE_LEN),
+                rec.TAG_ROTATION: (FrameTransform, "rotation", WIRE_LEN),
                 rec.TAG_SECONDS: (Timestamp, "seconds", 0), rec.TAG_NANOS: (Timestamp, "nanos", 0)}
-        keys.update({rec.TAG_VX + i: (Vector3, c, _WIRE_I64) for i, c in enumerate("xyz")})
-        keys.update({rec.TAG_QX + i: (Quaternion, c, _WIRE_I64) for i, c in enumerate("xyzw")})
+        keys.update({rec.TAG_VX + i: (Vector3, c, WIRE_I64) for i, c in enumerate("xyz")})
+        keys.update({rec.TAG_QX + i: (Quaternion, c, WIRE_I64) for i, c in enumerate("xyzw")})
         self._tags = np.zeros((rec.N_TAGS, 10), dtype=np.uint8)
         self._tag_len = np.zeros(rec.N_TAGS, dtype=np.int64)
         for row, (cls, name, wire) in keys.items():

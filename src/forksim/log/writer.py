@@ -27,8 +27,8 @@ from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
 from forksim.errors import LogError
 from forksim.log import events as _events
-from forksim.log.bulk import BulkMessages
 from forksim.log import records as _records
+from forksim.log.bulk import BulkMessages
 from forksim.log.schemas import FrameTransformsEncoder, build_channel_schema, message_stem
 
 #: MCAP metadata record written by the writer itself (format and rates).
@@ -59,8 +59,8 @@ BLOCK_SAMPLES = 1000
 SCENE_WIDTH_M = 3.0
 #: Attachments the writer adds with the scene (for `replay --video`).
 MODEL_ATTACHMENT = "model.mjb"
-_AT_START = np.zeros(1, dtype=np.int64)  # the Block record's offset in an emit's records
 TERRAIN_ATTACHMENT = "terrain.npz"
+_AT_START = np.zeros(1, dtype=np.int64)  # the Block record's offset in an emit's records
 
 
 class _Channel:
@@ -243,11 +243,7 @@ class RideLogWriter:
         k = ch.values.shape[1]
         if v.shape != (t.size, k):
             raise LogError(f"channel '{ch.topic}': write_block needs values of shape ({t.size}, {k}), got {v.shape}")
-        i, n = 0, t.size
-        while i < n:
-            if t[i] >= self._next_flush_ns:
-                self._flush_through(int(t[i]))
-            j = i + int(np.searchsorted(t[i:], self._next_flush_ns, side="left"))  # rows before the next flush
+        for i, j in self._chunk_runs(t):
             while i < j:
                 if ch.n == 0 and j - i >= ch.capacity:  # a whole block: encoded from the caller's rows
                     c = ch.capacity
@@ -313,13 +309,8 @@ class RideLogWriter:
         if len(keep) < len(t_list):
             pos, quat = pos[keep], quat[keep]
         records, at = self._tf_encoder.records(self._tf_channel, kt, pos, quat)
-        i = 0
-        while i < kt.size:  # in runs that end where a chunk must close
-            if kt[i] >= self._next_flush_ns:
-                self._flush_through(int(kt[i]))
-            j = i + int(np.searchsorted(kt[i:], self._next_flush_ns, side="left"))
+        for i, j in self._chunk_runs(kt):
             self._bulk.add_records(records[at[i]:at[j]], ((self._tf_channel, kt[i:j], at[i:j] - at[i]),))
-            i = j
 
     def event(self, t_ns: int, kind: str, message: str) -> None:
         """Log a discrete event (lockout engaged/released, qr open, bottom-out, airtime, ...) as foxglove.Log."""
@@ -337,13 +328,8 @@ class RideLogWriter:
             raise LogError("events: times must be in order")
         datas = [Log(timestamp=_timestamp(ti), level=_events.level_of(kind), message=str(message),
                      name=str(kind)).SerializeToString() for ti, (_, kind, message) in zip(t.tolist(), items)]
-        i = 0
-        while i < t.size:  # in runs that end where a chunk must close
-            if t[i] >= self._next_flush_ns:
-                self._flush_through(int(t[i]))
-            j = i + int(np.searchsorted(t[i:], self._next_flush_ns, side="left"))
+        for i, j in self._chunk_runs(t):
             self._bulk.add_many(self._events_channel, t[i:j], datas[i:j])
-            i = j
 
     def set_scene(self, mj_model, terrain, *, width_m: float = SCENE_WIDTH_M) -> None:
         """Write the static scene once: bike/rider geoms per body frame and the terrain mesh.
@@ -367,6 +353,17 @@ class RideLogWriter:
     def _check_open(self) -> None:
         if self._closed:
             raise LogError(f"{self.path}: the log writer is closed")
+
+    def _chunk_runs(self, t: np.ndarray):
+        """(i, j) runs of the ascending times t that belong to one chunk, in order; the chunk before
+        a run is closed first when the run starts at or after its end."""
+        i = 0
+        while i < t.size:
+            if t[i] >= self._next_flush_ns:
+                self._flush_through(int(t[i]))
+            j = i + int(np.searchsorted(t[i:], self._next_flush_ns, side="left"))
+            yield i, j
+            i = j
 
     def _emit(self, ch: _Channel) -> None:
         """The buffered samples as one Block message plus the decimated Sample messages (the first
