@@ -38,7 +38,8 @@ def _parser() -> Parser:
     ap.add_argument("--tuned", action="store_true",
                     help="first tune each tunable damper's free parameters (forksim.sweep.tuning, cached in "
                          "OUT/tuning), export each tuned set to OUT/tuned, then compare them as <damper>-tuned "
-                         "beside the as-shipped dampers")
+                         "beside the as-shipped dampers; with --damper, only those dampers are tuned "
+                         "(--tuned --damper electronic tunes the electronic lockout alone)")
     ap.add_argument("--sensitivity", action="store_true",
                     help="also ride the suite again with each uncertain input (forksim.compare.sensitivity.INPUTS) "
                          "set low and high, and show how the verdicts move")

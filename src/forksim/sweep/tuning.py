@@ -138,6 +138,44 @@ def _auto_parameters(set_name: str) -> tuple[FreeParameter, ...]:
     return tuple(out)
 
 
+def _two_stage_compression(prefix: str) -> tuple[FreeParameter, ...]:
+    """The two-stage curve's compression slopes and knee at `damper.<prefix>compression_*` (the
+    two-stage damper's own, or the electronic damper's open circuit, which is that curve)."""
+    from forksim.damper.passive import SETUP_CRITICAL_N_S_M as CC
+
+    return (
+        FreeParameter(f"damper.{prefix}compression_low_n_s_m", "compression low-speed slope (N s/m)", 0.4 * CC,
+                      2.0 * CC, True, "damping ratio 0.4-2.0 at low speed (shipped 0.8); its lower bound "
+                                      "stays above the high-speed slope's upper one, so the curve is "
+                                      "digressive everywhere in the box"),
+        FreeParameter(f"damper.{prefix}compression_high_n_s_m", "compression high-speed slope (N s/m)", 0.08 * CC,
+                      0.4 * CC, True, "0.08-0.4 of critical (shipped 0.22): from a nearly flat blow-off "
+                                      "to half the low-speed slope"),
+        FreeParameter(f"damper.{prefix}compression_knee_m_s", "compression knee (m/s)", 0.05, 0.6, True,
+                      "from a knee inside pedal bob's band (< 0.1 m/s) to the bump band's middle "
+                      "(0.5-3 m/s); shipped 0.2"))
+
+
+def _electronic_parameters() -> tuple[FreeParameter, ...]:
+    """What a rider and a maker of a sensor-switched lockout set (docs/compare.md): the rider the
+    sensitivity (the trigger threshold) and the open time after a trigger, the maker the open
+    circuit's compression curve. The latency is the hardware's, the locked circuit the pedalling
+    platform, the rebound the setup's return: they stay as shipped (docs/compare.md says why)."""
+    from forksim.damper.passive import SETUP_RATE_N_M, SETUP_SPRUNG_MASS_KG
+
+    period = 2.0 * math.pi * math.sqrt(SETUP_SPRUNG_MASS_KG / SETUP_RATE_N_M)
+    return (
+        FreeParameter("damper.threshold_m_s2", "trigger threshold (m/s2)", 8.0, 150.0, True,
+                      "the rider's sensitivity: from twice the class A climb's ~4 m/s2 RMS at the axle (opens "
+                      "on the climb's peaks) to beyond a 5 cm edge at 3 m/s (~100 m/s2); shipped 30"),
+        FreeParameter("damper.open_hold_s", "open time after a trigger (s)", 0.1, 2.0, True,
+                      f"the rider's open time: from a quarter of the sprung mass's {period:.2f} s period on the "
+                      f"fork at the passive dampers' setup (the hit's compression stroke: the fork may lock "
+                      f"before it rebounds) to 2 s, four times the shipped 0.5 s (five periods: the fork has "
+                      f"settled, and longer only keeps it open on smooth ground)"),
+    ) + _two_stage_compression("open.")
+
+
 def problems() -> dict[str, TuningProblem]:
     """Every tunable damper's free parameters and bounds (each with why), by registry name."""
     from forksim.damper.passive import SETUP_CRITICAL_N_S_M as CC
@@ -147,25 +185,12 @@ def problems() -> dict[str, TuningProblem]:
     return {
         "linear": TuningProblem("linear", (
             FreeParameter("damper.damping_n_s_m", "damping (N s/m)", 0.25 * CC, 2.5 * CC, True, lin),)),
-        "two-stage": TuningProblem("two-stage", (
-            FreeParameter("damper.compression_low_n_s_m", "compression low-speed slope (N s/m)", 0.4 * CC,
-                          2.0 * CC, True, "damping ratio 0.4-2.0 at low speed (shipped 0.8); its lower bound "
-                                          "stays above the high-speed slope's upper one, so the curve is "
-                                          "digressive everywhere in the box"),
-            FreeParameter("damper.compression_high_n_s_m", "compression high-speed slope (N s/m)", 0.08 * CC,
-                          0.4 * CC, True, "0.08-0.4 of critical (shipped 0.22): from a nearly flat blow-off "
-                                          "to half the low-speed slope"),
-            FreeParameter("damper.compression_knee_m_s", "compression knee (m/s)", 0.05, 0.6, True,
-                          "from a knee inside pedal bob's band (< 0.1 m/s) to the bump band's middle "
-                          "(0.5-3 m/s); shipped 0.2"))),
+        "two-stage": TuningProblem("two-stage", _two_stage_compression("")),
         "lockout": TuningProblem("lockout", (
             FreeParameter("damper.blowoff_force_n", "blow-off force (N)", 250.0, 2500.0, True,
                           "from pedalling's 50-200 N of damper force, just above it, to 2.5 times the "
                           "shipped 1 kN"),)),
-        "electronic": TuningProblem("electronic", (
-            FreeParameter("damper.threshold_m_s2", "trigger threshold (m/s2)", 8.0, 150.0, True,
-                          "from twice the class A climb's ~4 m/s2 RMS at the axle (opens on the climb's "
-                          "peaks) to beyond a 5 cm edge at 3 m/s (~100 m/s2); shipped 30"),)),
+        "electronic": TuningProblem("electronic", _electronic_parameters()),
         "auto": TuningProblem("auto", _auto_parameters("bike")),
         "auto-onset": TuningProblem("auto-onset", _auto_parameters("bike-onset")),
     }
