@@ -33,6 +33,29 @@ def test_bounds_hold_the_as_shipped_value_and_every_corner_builds(damper):
         validate("ride", C.build("ride", [{"damper.spec": damper}, layer]))
 
 
+def test_the_electronic_lockout_tunes_its_riders_settings_and_its_open_circuit_as_the_two_stage():
+    """The rider's sensitivity and open time, and the maker's open circuit: the two-stage curve, so
+    the same compression parameters and bounds, on the circuit the built damper opens into."""
+    import tomllib
+
+    from forksim.fork.registry import make_damper
+    from forksim.sweep.evaluate import params_toml
+
+    problem = T.problems()["electronic"]
+    paths = [p.path for p in problem.parameters]
+    assert paths[:2] == ["damper.threshold_m_s2", "damper.open_hold_s"]
+    two_stage = T.problems()["two-stage"].parameters
+    assert [(p.path, p.lo, p.hi, p.log) for p in problem.parameters[2:]] == [
+        (p.path.replace("damper.", "damper.open."), p.lo, p.hi, p.log) for p in two_stage]
+    # a value set at a path is what the damper's open circuit rides with
+    layer = {p.path: p.from_unit(0.25) for p in problem.parameters}
+    cfg = C.build("ride", [{"damper.spec": "electronic"}, layer])
+    d = make_damper("electronic", tomllib.loads(params_toml(cfg["damper"])))     # as a tuned set's TOML
+    assert d.params.open.compression_knee_m_s == pytest.approx(layer["damper.open.compression_knee_m_s"])
+    assert d.params.open_hold_s == pytest.approx(layer["damper.open_hold_s"])
+    assert d.params.locked == make_damper("electronic").params.locked     # the locked circuit stays as shipped
+
+
 def test_the_objective_is_zero_pedal_cost_and_one_comfort_for_the_rigid_fork():
     rigid = {f"{T.PEDAL_METRIC}@climb": 40.0, f"{T.COMFORT_METRIC}@edge": 4.0, f"{T.COMFORT_METRIC}@drop": 5.0}
     assert T.objective_terms(rigid, rigid)["objective"] == pytest.approx(1.0)
