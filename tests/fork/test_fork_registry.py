@@ -107,3 +107,32 @@ def test_auto_params_from_toml_round_trip(tmp_path):
     f = tmp_path / "bike.toml"
     f.write_text(dump_params(BIKE))
     assert make_damper("auto", str(f)).params == BIKE
+
+
+@pytest.mark.parametrize("spec, text, names", [
+    ("auto", "damping_n_s_m = 700.0\n", "for the linear damper (or rigid), not auto: give --fork linear"),
+    ("linear", "blow_off_n = 300.0\nopen_damping_n_s_m = 400.0\n", None),
+    ("electronic", "compression_low_n_s_m = 900.0\n", "for the two-stage damper, not electronic"),
+])
+def test_a_params_file_of_another_dampers_kind_names_the_damper_it_is_for(tmp_path, spec, text, names):
+    from forksim.fork.registry import check_params_kind, _param_fields
+
+    p = tmp_path / "p.toml"
+    p.write_text(text)
+    keys = set(__import__("tomllib").loads(text))
+    if names is None:                      # keys of no built-in at all: left to the damper's own check
+        assert not any(keys <= f for f in _param_fields().values())
+        check_params_kind(spec, p)
+        return
+    with pytest.raises(ParameterError) as e:
+        make_damper(spec, str(p))
+    assert names in str(e.value) and str(p) in str(e.value)
+
+
+def test_a_params_file_of_the_same_kind_passes_the_kind_check(tmp_path):
+    from forksim.fork.registry import check_params_kind
+
+    p = tmp_path / "p.toml"
+    p.write_text("damping_n_s_m = 700.0\n")
+    check_params_kind("linear", p)
+    assert make_damper("linear", str(p)).params.damping_n_s_m == 700.0

@@ -107,3 +107,11 @@ def test_bad_csv_is_one_line(default_ride_log, tmp_path, capsys, content, messag
     assert cli(["replay", str(default_ride_log), "--against", str(bad)]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and "bad.csv" in err[0]
+
+
+def test_a_bad_measured_file_is_refused_before_any_plot_is_written(default_ride_log, tmp_path, capsys):
+    plots = tmp_path / "plots"
+    assert cli(["replay", str(default_ride_log), "--plot", str(plots), "--against", str(tmp_path / "none.csv")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "none.csv" in err[0]
+    assert not plots.exists() or not any(plots.iterdir())

@@ -46,11 +46,16 @@ def main(argv: list[str]) -> int:
 
         outputs.output_dir(args.plot, inputs=read, files=(*FILES, *SUFNI_FILES, AGAINST_FILE), flag="--plot")
     if args.video:
+        from forksim import extras
+
         outputs.output_file(args.video, inputs=read, flag="--video")
+        extras.require("video", "imageio_ffmpeg", "forksim replay --video")   # before any plot is written
     if args.foxglove_layout:
         outputs.output_file(args.foxglove_layout, inputs=read, flag="--foxglove-layout")
     if args.video:  # before anything imports mujoco, which picks its GL backend at import
         os.environ.setdefault("MUJOCO_GL", "egl")
+    # the measured trace is read before anything is written: a bad --against writes nothing
+    args.measured_trace = _read_measured(args) if args.against else None
 
     log = forksim.log.read(args.log)
     summary = _replay.summary(log)
@@ -154,15 +159,20 @@ def _check_sufni_arguments(ap: argparse.ArgumentParser, args) -> None:
             ap.error(f"--against {args.against} is an SST file: give its sensor with --sensor-length-mm")
 
 
+def _read_measured(args):
+    from forksim.replay import against
+
+    if against.is_sst(args.against):
+        return against.read_sst(args.against, sensor_length_mm=args.sensor_length_mm,
+                                resolution_bits=args.sensor_resolution_bits)
+    return against.read_csv(args.against)
+
+
 def _comparison(log, args):
     from forksim.replay import against, sufni_ride
 
     t, x_mm, fs = sufni_ride.fork_trace(log)
-    if against.is_sst(args.against):
-        measured = against.read_sst(args.against, sensor_length_mm=args.sensor_length_mm,
-                                    resolution_bits=args.sensor_resolution_bits)
-    else:
-        measured = against.read_csv(args.against)
+    measured = args.measured_trace
     stroke = args.measured_stroke_mm or sufni_ride.full_travel_m(log) * 1e3
     simulated = against.Trace(x_mm, fs, str(log.path))
     return against.compare(simulated, measured, max_travel_mm=stroke, split_mm_s=args.high_speed_split_mm_s)

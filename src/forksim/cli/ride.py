@@ -145,7 +145,6 @@ def _fork_and_params(args):
 
 def main(argv: list[str]) -> int:
     from forksim.bike.config import RideConfig
-    from forksim.bike.ride import run_ride
 
     args = _parser().parse_args(argv)
     fork, params = _fork_and_params(args)
@@ -170,6 +169,8 @@ def main(argv: list[str]) -> int:
         outputs.output_file(log_path, inputs=[args.params, *_shipped_inputs(args.terrain)],
                             flag="--out" if args.out else None)
         check_new_log(log_path)
+    from forksim.bike.ride import run_ride      # after the checks: its kernels take seconds to load
+
     try:
         result = run_ride(config, log_path=log_path, progress=not args.no_progress)
     except (ForksimError, KeyboardInterrupt) as exc:

@@ -50,6 +50,40 @@ _AUTO: dict[str, tuple[str, bool]] = {
     "auto-noqr": ("bike", False),
 }
 
+def _param_fields() -> dict[str, frozenset[str]]:
+    """Each built-in damper's params keys (its params dataclass's fields), to name the damper a
+    params file was written for when it is given to another."""
+    import dataclasses
+
+    from forksim.damper.electronic import ElectronicParams
+    from forksim.damper.params import DamperParams
+    from forksim.damper.passive import LinearParams, LockoutParams, TwoStageParams
+    from forksim.damper.rigid import RigidParams
+
+    classes = {"rigid": RigidParams, "linear": LinearParams, "two-stage": TwoStageParams,
+               "lockout": LockoutParams, "electronic": ElectronicParams,
+               **{name: DamperParams for name in _AUTO}}
+    return {name: frozenset(f.name for f in dataclasses.fields(c)) for name, c in classes.items()}
+
+
+def check_params_kind(spec: str, params_path: str | Path) -> None:
+    """Refuse, in one line, a params file written for another built-in damper than `spec` (its keys
+    are all another's and not all this one's), naming the damper it is for."""
+    data = schema.read_toml(params_path, error=ParameterError, what="damper params file")
+    keys = set(data) - {"name"}
+    fields = _param_fields()
+    if not keys or keys <= fields[spec]:
+        return
+    # the closest fits first (fewest fields the file leaves out)
+    kinds = sorted((name for name, f in fields.items() if keys <= f and f != fields[spec]),
+                   key=lambda name: len(fields[name] - keys))
+    if kinds:
+        also = f" (or {', '.join(kinds[1:])})" if len(kinds) > 1 else ""
+        raise ParameterError(source=str(params_path), key="--params",
+                             problem=f"is a params file for the {kinds[0]} damper{also}, not {spec}: "
+                                     f"give --fork {kinds[0]}, or a params file with {spec}'s keys")
+
+
 _METHODS = ("reset", "advance", "force_n", "rate_sensitivity_n_s_m", "state")
 
 
@@ -151,6 +185,8 @@ def make_damper(spec: str, params_path: str | Mapping | None = None) -> Damper:
     a params TOML or the table it holds (what a ride's log stores, for `replay --verify`)."""
     if not isinstance(spec, str) or not spec:
         raise ParameterError(f"damper spec must be a non-empty string, got {spec!r}")
+    if spec in DAMPER_NAMES and params_path is not None and not isinstance(params_path, Mapping):
+        check_params_kind(spec, params_path)
     if spec in _AUTO:
         damper = _make_auto(spec, params_path)
     elif spec in _PASSIVE:
