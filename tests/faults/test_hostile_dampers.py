@@ -30,6 +30,7 @@ MID_RIDE = [
     ("force raises", 0.3, ("force_n()", "KeyError")),
     ("force NaN", 0.3, ("force_n()", "nan")),
     ("force inf", 0.35, ("force_n()", "inf")),
+    ("force huge", 0.3, ("force_n()", "1000000000000.0", "beyond any fork")),  # was MuJoCo's unnamed reset
     ("force string", 0.3, ("force_n()", "'fast'")),
     ("force None", 0.3, ("force_n()", "None")),
     ("force array", 0.3, ("force_n()",)),

@@ -84,6 +84,11 @@ FORK_FIELDS = ("travel_m", "rate_m_s", "spring_force_n", "damper_force_n", "fric
 FORK = named_indices("ForkColumn", FORK_FIELDS)
 N_FORK_FIELDS = len(FORK_FIELDS)
 
+#: A damper force beyond this is a damper's fault, said as such (chosen: ten times the most a
+#: built-in's bounds allow, passive.MAX_DAMPING_N_S_M at passive.MAX_SPEED_M_S); a force
+#: MuJoCo cannot integrate would otherwise surface as its non-finite-state reset, unnamed.
+MAX_DAMPER_FORCE_N = 1.0e8
+
 #: The compiled mode's packed constants.
 PARAM = named_indices("ForkParam", ("base_damping_n_s_m", "timestep_s", "range_lo_m", "range_hi_m",
                                     "stroke_lo_m", "stroke_hi_m", "substeps", "qpos_adr", "dof_adr", "fast",
@@ -447,8 +452,9 @@ class ForkCoupling:
         except (TypeError, ValueError):
             raise DamperError(self.damper_name, time_s, f"force_n() and rate_sensitivity_n_s_m() must return "
                               f"numbers, got {fd!r} and {s!r}") from None
-        if not math.isfinite(fd):
-            raise SimulationDiverged(time_s, f"{self.damper_name}: force_n() is {fd!r}",
+        if not math.isfinite(fd) or abs(fd) > MAX_DAMPER_FORCE_N:
+            raise SimulationDiverged(time_s, f"{self.damper_name}: force_n() is {fd!r} N"
+                                     + ("" if not math.isfinite(fd) else f", beyond any fork's ({MAX_DAMPER_FORCE_N:g} N)"),
                                      component="damper")
         if not (s >= 0.0 and math.isfinite(s)):
             raise SimulationDiverged(time_s, f"{self.damper_name}: rate_sensitivity_n_s_m() is {s!r} "
