@@ -44,7 +44,7 @@ def test_killed_writer_is_recovered(tmp_path):
     with pytest.raises(LogError, match="truncated"):
         forksim.log.read(killed)
     out = tmp_path / "recovered.mcap"
-    assert cli(["recover", str(killed), "-o", str(out)]) == 0
+    report = recover(killed, out)
     with open(out, "rb") as f:  # valid and indexed: mcap's own seeking reader finds the summary
         reader = make_reader(f, validate_crcs=True)
         summary = reader.get_summary()
@@ -62,6 +62,9 @@ def test_killed_writer_is_recovered(tmp_path):
             assert_array_equal(ch[field], data[name][:n, j])
     assert log.config() == {"seed": 7}
     assert log.completion is None and log.recovered["input_complete"] == "False"
+    # "up to t = ..." is the last sample kept, as replay reads it (not the last block's first sample)
+    last_s = max(float(log.channels[name]["t_ns"][-1]) * 1e-9 for name in log_synth.CHANNELS)
+    assert report.end_time_s == pytest.approx(last_s, abs=1e-9)
 
 
 @pytest.fixture(scope="module")

@@ -61,7 +61,7 @@ class RecoverReport:
     dropped_bytes: int = 0         # bytes after the last complete record (a cut file)
     was_complete: bool = False     # the input had its data-section end
     rebuilt_schemas: int = 0       # schemas rebuilt from their names (their records were lost)
-    end_time_s: float = 0.0        # latest message log time kept
+    end_time_s: float = 0.0        # latest sample time kept (a block's last sample, else a message's log time)
     completion: str = fmt.INCOMPLETE  # the input's completion marker outcome, if it had one
     #: the input's data-section CRC (MCAP's Data End): "matched", "mismatch" (a record without a CRC
     #: of its own, such as metadata, is damaged and was copied as read) or "absent" (cut short)
@@ -367,20 +367,23 @@ class _Channels:
         return topic, encoding, metadata, schema_name, "protobuf", data
 
 
-def _block_samples(data: bytes) -> int:
-    """Samples in a forksim Block message: its first field, t_ns (field 1, packed sfixed64), holds
-    8 bytes per sample (forksim.log.schemas)."""
+def _block_samples(data: bytes) -> tuple[int, int | None]:
+    """Samples in a forksim Block message and its last sample's time [ns]: its first field, t_ns
+    (field 1, packed sfixed64), holds 8 bytes per sample (forksim.log.schemas)."""
     if len(data) < 2 or data[0] != 0x0A:  # key of field 1, wire type 2
-        return 0
+        return 0, None
     length, shift, p = 0, 0, 1
     while p < len(data):
         byte = data[p]
         length |= (byte & 0x7F) << shift
         p += 1
         if byte < 0x80:
-            return length // 8
+            n = length // 8
+            if n == 0 or p + length > len(data):
+                return n, None
+            return n, int.from_bytes(data[p + length - 8:p + length], "little", signed=True)
         shift += 7
-    return 0
+    return 0, None
 
 
 def _channel_table(meta_records, src, report: RecoverReport) -> dict[int, dict]:
@@ -450,9 +453,12 @@ def _recover(buf, src: pathlib.Path, dst: pathlib.Path) -> RecoverReport:
             ch_layout[cid] = ch_meta.get(fmt.LAYOUT_KEY, "")
         out.add_message(cid, message.log_time, message.data, message.publish_time, message.sequence)
         report.messages += 1
-        if ch_layout[cid] == "block":
-            report.samples += _block_samples(message.data)
-        end_ns = max(end_ns, message.log_time)
+        last_ns = message.log_time
+        if ch_layout[cid] == "block":    # a block's log time is its first sample's; its last counts
+            n, block_end_ns = _block_samples(message.data)
+            report.samples += n
+            last_ns = block_end_ns if block_end_ns is not None else last_ns
+        end_ns = max(end_ns, last_ns)
 
     try:
         with open(tmp, "xb") as f:
