@@ -106,3 +106,18 @@ def test_ride_flags_hold_the_configs_own_bounds(capsys):
             assert cli(["ride", flag, repr(outside * scale), "--no-log", "--no-progress"]) == 2
             err = capsys.readouterr().err.strip()
             assert err.startswith(f"forksim ride: error: {flag}: must be {rule.bounds_text(scale)}, got "), err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_after_the_verb_finished_keeps_its_exit_status(tmp_path, sig):
+    # the signal lands in the interpreter's teardown (an atexit callback): the verb is done, so
+    # the process still exits 0, quietly, not by the signal
+    script = ("import atexit, os, signal, sys\n"
+              "from forksim.cli.main import entry\n"
+              f"atexit.register(lambda: os.kill(os.getpid(), {int(sig)}))\n"
+              "sys.argv = ['forksim', '--version']\n"
+              "entry()\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path,
+                          timeout=120, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert proc.returncode == 0 and proc.stderr == "", (proc.returncode, proc.stderr)
+    assert proc.stdout.startswith("forksim ")

@@ -227,11 +227,12 @@ def _dispatch(argv: list[str]) -> int:
 
 def entry() -> None:
     code = main()
+    # The verb has returned and closed what it wrote: its status is decided. A signal that lands
+    # now, in the interpreter's teardown, must not turn that exit into a death by signal (seen: a
+    # finished ride ending -2 on a late Ctrl-C).
+    for s in (signal.SIGINT, *_TERMINATING):
+        signal.signal(s, signal.SIG_IGN)
     if code in {128 + s for s in (signal.SIGINT, *_TERMINATING)}:
-        # interrupted, and what was open is closed: a further signal must not turn the exit that
-        # follows (the interpreter's teardown) into a death by signal
-        for s in (signal.SIGINT, *_TERMINATING):
-            signal.signal(s, signal.SIG_IGN)
         # CPython marks an interrupt raised inside code that exec() runs from a string (dataclasses
         # build their methods so while a module imports) as unhandled, though the CLI caught it, and
         # ends the process by SIGINT instead of with this status (-2, not 130; measured: 2 exits in
