@@ -10,6 +10,9 @@
   seen through os.path.samefile), or a folder whose files would be one of them;
 - a path whose parent is a file, not a folder;
 - a file path that is a folder, or a folder path that is a file;
+- a file that exists, unless the verb was given --overwrite (`replace`): a file the user had is
+  never replaced by accident. A folder output (--plot DIR, --out DIR) holds the verb's own
+  named figures and reports, which each run writes again;
 - a folder that cannot be written (probed by creating and removing a temporary file,
   which also catches read-only mounts and /proc, where permission bits say nothing for root).
 
@@ -40,6 +43,9 @@ from forksim.errors import OutputError, UsageError
 #: A name that becomes a file or folder name: letters, digits, dot, dash, underscore; not
 #: starting with a dot (no hidden files, no "..").
 SAFE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
+
+#: The flag that lets output_file replace an existing file.
+OVERWRITE_FLAG = "--overwrite"
 
 
 def _same(a: pathlib.Path, b: pathlib.Path) -> bool:
@@ -72,8 +78,9 @@ def _writable_folder(folder: pathlib.Path, shown: str) -> None:
 
 
 def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
-                flag: str | None = None) -> pathlib.Path:
-    """A file the verb is about to write, checked (module docstring); its folder exists after."""
+                flag: str | None = None, replace: bool = False) -> pathlib.Path:
+    """A file the verb is about to write, checked (module docstring); its folder exists after.
+    An existing file is refused unless `replace` (the verb's --overwrite)."""
     p = pathlib.Path(path)
     shown = f"{flag} {p}" if flag else str(p)
     for src in _inputs(inputs):
@@ -81,6 +88,8 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
             raise OutputError(shown, f"is the input {src}; writing there would destroy it, choose another path")
     if p.is_dir():
         raise OutputError(shown, "is a folder; give a file path")
+    if not replace and (p.exists() or p.is_symlink()):
+        raise OutputError(shown, f"exists; give {OVERWRITE_FLAG} to replace it, or choose another path")
     _writable_folder(p.parent if str(p.parent) else pathlib.Path("."), shown)
     return p
 
@@ -160,15 +169,21 @@ def figure_formats() -> tuple[str, ...]:
 
 
 def figure_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
-                flag: str | None = None) -> pathlib.Path:
+                flag: str | None = None, replace: bool = False) -> pathlib.Path:
     """`output_file` for a figure, whose name must end in a type matplotlib writes (checked before
     any work: the type is the name's suffix)."""
     kind = pathlib.Path(path).suffix.lstrip(".").lower()
     if kind not in figure_formats():
-        output_file(path, inputs=inputs, flag=flag)    # a path that cannot be written says so first
+        output_file(path, inputs=inputs, flag=flag, replace=replace)   # a path that cannot be written says so first
         raise UsageError(f"'{path}': a figure's name ends in one of "
                          f"{', '.join('.' + f for f in figure_formats())}", flag)
-    return output_file(path, inputs=inputs, flag=flag)
+    return output_file(path, inputs=inputs, flag=flag, replace=replace)
+
+
+def add_overwrite_flag(parser) -> None:
+    """The one --overwrite of every verb that writes a named file (output_file's `replace`)."""
+    parser.add_argument(OVERWRITE_FLAG, action="store_true",
+                        help="replace an output file that exists (without it, an existing file is refused)")
 
 
 def save_figure(fig, path: str | os.PathLike, **savefig_kwargs) -> pathlib.Path:

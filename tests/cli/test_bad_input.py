@@ -164,7 +164,7 @@ def test_calibrate_max_evaluations_is_a_hard_bound(files, capsys, monkeypatch):
 
     monkeypatch.chdir(files)
     for argv in (["--max-evaluations", "3"], ["--dyno", "d.csv", "--max-evaluations", "3"]):
-        assert cli(["calibrate", *argv, "--force", "--out", "fit.toml", "--json"]) == 0
+        assert cli(["calibrate", *argv, "--force", "--overwrite", "--out", "fit.toml", "--json"]) == 0
         s = json.loads(capsys.readouterr().out)
         assert s["evaluations"] == 3 and s["success"] is False and s["problem"]
         assert load_params(files / "fit.toml").name.endswith("-calibrated")
@@ -244,3 +244,24 @@ def test_outputs_onto_shipped_presets_and_models_are_refused(files, oracle, monk
     oracle(["ride", "--terrain", "flat", "--out", str(flat), "--no-progress"], 1, "is the input", "flat.toml")
     oracle(["ride", "--out", str(bike), "--no-progress"], 1, "is the input", "bike.xml")
     oracle(["terrain", "flat", "--plot", str(flat)], 1, "is the input", "flat.toml")
+
+
+@pytest.mark.parametrize("argv", [
+    ["params", "--set", "bike", "--out", "{f}"],
+    ["paper", "--csv", "{f}", "--out", "paper"],
+    ["terrain", "flat", "--plot", "{f}.png"],
+])
+def test_an_existing_output_file_is_refused_without_overwrite(tmp_path, capsys, argv):
+    from forksim.cli.main import main as cli
+
+    target = tmp_path / "mine"
+    for path in (target, tmp_path / "mine.png"):
+        path.write_bytes(b"a file the user had")
+    args = [a.format(f=target) for a in argv]
+    assert cli(args) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "exists; give --overwrite" in err[0] and "mine" in err[0]
+    assert target.read_bytes() == b"a file the user had" == (tmp_path / "mine.png").read_bytes()
+    assert cli([*args, "--overwrite"]) == 0                                 # and replaced when asked
+    written = tmp_path / ("mine.png" if args[0] == "terrain" else "mine")
+    assert written.read_bytes() != b"a file the user had"

@@ -40,7 +40,7 @@ def test_file_is_header_and_four_bytes_per_sample(exported, default_ride_log):
 
 def test_counts_map_back_to_the_logged_travel_within_one_count(exported, default_ride_log, capsys):
     log = forksim.log.read(default_ride_log)
-    assert cli(["export", "sufni", str(default_ride_log), "-o", str(exported), "--json"]) == 0
+    assert cli(["export", "sufni", str(default_ride_log), "-o", str(exported), "--json", "--overwrite"]) == 0
     setup = json.loads(capsys.readouterr().out)["setup"]
     rec = sst.read(exported)
     back_mm = travel_from_counts(rec.front, setup["sensor_length_mm"], setup["resolution_bits"])  # head angle 90

@@ -112,17 +112,17 @@ def _file_size_limit(limit: int):
 #: (name, argv, the output that exists before, the size limit): each verb's write must fail, in one
 #: line naming the output, and the output that was there must be left whole.
 FULL = [
-    ("params --out over an older file", ["params", "--set", "bike", "--out", "old.toml"], "old.toml", 900),
+    ("params --out over an older file", ["params", "--set", "bike", "--out", "old.toml", "--overwrite"], "old.toml", 900),
     ("calibrate --out over an older file", ["calibrate", "--dyno", "d.csv", "--max-evaluations", "2", "--force",
-                                            "--out", "old.toml"], "old.toml", 900),
-    ("paper --csv over an older file", ["paper", "--cycles", "0.5", "--csv", "old.csv", "--out", "."], "old.csv",
+                                            "--out", "old.toml", "--overwrite"], "old.toml", 900),
+    ("paper --csv over an older file", ["paper", "--cycles", "0.5", "--csv", "old.csv", "--out", ".", "--overwrite"], "old.csv",
      20_000),
     ("paper --out over an older figure", ["paper", "--cycles", "0.5", "--out", "figs"], "figs/fig9.png", 20_000),
-    ("terrain --plot over an older figure", ["terrain", "square-edges", "--plot", "old.png"], "old.png", 20_000),
+    ("terrain --plot over an older figure", ["terrain", "square-edges", "--plot", "old.png", "--overwrite"], "old.png", 20_000),
     ("replay --plot over older figures", ["replay", "ride.mcap", "--plot", "plots"], "plots/traces.png", 20_000),
-    ("replay --foxglove-layout over an older layout", ["replay", "ride.mcap", "--foxglove-layout", "old.json"],
+    ("replay --foxglove-layout over an older layout", ["replay", "ride.mcap", "--foxglove-layout", "old.json", "--overwrite"],
      "old.json", 2_000),
-    ("export sufni over an older SST", ["export", "sufni", "ride.mcap", "-o", "old.SST"], "old.SST", 2_000),
+    ("export sufni over an older SST", ["export", "sufni", "ride.mcap", "-o", "old.SST", "--overwrite"], "old.SST", 2_000),
     ("recover into a full disk", ["recover", "ride.mcap", "-o", "fixed.mcap"], None, 100_000),
     ("ride into a full disk beside an older log", ["ride", "--terrain", "flat", "--fork", "linear", "--planar",
                                                    "--duration-s", "3", "--no-progress", "--out", "new.mcap"],
@@ -130,7 +130,7 @@ FULL = [
     ("sweep tables over older tables", ["sweep", "s.toml", "--out", "sw", "--no-plots", "--no-progress"],
      "sw/cases.csv", 600),
     ("validate --plot over an older figure", ["validate", "bicycle", "--speeds-m-s", "3:6:1", "--plot", "old.png",
-                                              "--no-progress"], "old.png", 20_000),
+                                              "--no-progress", "--overwrite"], "old.png", 20_000),
 ]
 
 

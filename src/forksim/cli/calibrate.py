@@ -34,13 +34,14 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--out", default="logs/calibrate/params.toml", metavar="FILE",
                     help="where the fitted params TOML goes (default logs/calibrate/params.toml)")
     ap.add_argument("--json", action="store_true", help="print the fit summary as JSON")
+    outputs.add_overwrite_flag(ap)
     a = ap.parse_args(argv)
     with resolving("--columns"):
         columns = parse_columns(a.columns)
     with resolving("--set"):
         start = get_params_set(a.set or ("bike" if a.dyno else "paper"))
     set_file = a.set if a.set and pathlib.Path(a.set).is_file() else None
-    out = outputs.output_file(a.out, inputs=[a.dyno, set_file], flag="--out")
+    out = outputs.output_file(a.out, inputs=[a.dyno, set_file], flag="--out", replace=a.overwrite)
     kw = {} if a.max_evaluations is None else {"max_evaluations": a.max_evaluations}
     if a.dyno:
         v, f = read_dyno_csv(a.dyno, columns)     # checked before any evaluation runs

@@ -25,8 +25,9 @@ def main(argv: list[str]) -> int:
                     help="start time to write (default: the log's, its first fork sample; forksim logs "
                          "count from 0, so 1970-01-01)")
     sp.add_argument("--json", action="store_true", help="print what was written and the setup as JSON")
+    outputs.add_overwrite_flag(sp)
     args = ap.parse_args(argv)
-    outputs.output_file(args.out, inputs=[args.log], flag="--out")
+    outputs.output_file(args.out, inputs=[args.log], flag="--out", replace=args.overwrite)
 
     from forksim.export import sufni as _sufni
 

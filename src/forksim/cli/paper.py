@@ -48,6 +48,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--out", default="logs/paper", metavar="DIR", help="folder for fig9.png (default logs/paper)")
     ap.add_argument("--csv", metavar="PATH", help="write the time series as CSV")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
+    outputs.add_overwrite_flag(ap)
     a = ap.parse_args(argv)
     try:   # a combination of flags the scenario refuses is a usage error, named by its flag
         sc = PaperScenario(force_amplitude_n=a.force_amplitude_n, omega_rad_s=a.omega_rad_s, cycles=a.cycles,
@@ -56,7 +57,7 @@ def main(argv: list[str]) -> int:
         raise UsageError(e.problem or str(e), f"--{e.key.replace('_', '-')}" if e.key else None) from None
     params = load_params(a.params) if a.params else get_params_set({"lag": "paper", "onset": "paper-onset"}[a.reading])
     out_dir = outputs.output_dir(a.out, inputs=[a.params], files=["fig9.png"], flag="--out")
-    csv_path = outputs.output_file(a.csv, inputs=[a.params], flag="--csv") if a.csv else None
+    csv_path = outputs.output_file(a.csv, inputs=[a.params], flag="--csv", replace=a.overwrite) if a.csv else None
     run = run_paper(params, sc, integrator=a.integrator)
     m = run.metrics
     png = plot_fig9(run, out_dir / "fig9.png",

@@ -12,7 +12,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("log", help="the damaged .mcap file")
     ap.add_argument("-o", "--out", required=True, help="where to write the recovered .mcap (never replaced)")
     args = ap.parse_args(argv)
-    outputs.output_file(args.out, inputs=[args.log], flag="--out")
+    outputs.output_file(args.out, inputs=[args.log], flag="--out", replace=True)   # recover's own rule: never replaced
     report = recover(args.log, args.out)  # LogError (exit 1) when nothing could be recovered
     print(report.line(args.log, args.out))
     return 0

@@ -38,6 +38,7 @@ def main(argv: list[str]) -> int:
                          "without its completion marker)")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars")
     _add_sufni_arguments(ap)
+    outputs.add_overwrite_flag(ap)
     args = ap.parse_args(argv)
     _check_sufni_arguments(ap, args)
     read = [args.log, args.against]               # what this replay reads: no output may land there
@@ -48,10 +49,10 @@ def main(argv: list[str]) -> int:
     if args.video:
         from forksim import extras
 
-        outputs.output_file(args.video, inputs=read, flag="--video")
+        outputs.output_file(args.video, inputs=read, flag="--video", replace=args.overwrite)
         extras.require("video", "imageio_ffmpeg", "forksim replay --video")   # before any plot is written
     if args.foxglove_layout:
-        outputs.output_file(args.foxglove_layout, inputs=read, flag="--foxglove-layout")
+        outputs.output_file(args.foxglove_layout, inputs=read, flag="--foxglove-layout", replace=args.overwrite)
     if args.video:  # before anything imports mujoco, which picks its GL backend at import
         os.environ.setdefault("MUJOCO_GL", "egl")
     # the measured trace is read before anything is written: a bad --against writes nothing

@@ -167,7 +167,7 @@ def main(argv: list[str]) -> int:
 
         log_path = args.out or default_log_name(config, fork_name=args.fork)
         outputs.output_file(log_path, inputs=[args.params, *_shipped_inputs(args.terrain)],
-                            flag="--out" if args.out else None)
+                            flag="--out" if args.out else None, replace=True)   # a log: check_new_log's rule
         check_new_log(log_path)
     from forksim.bike.ride import run_ride      # after the checks: its kernels take seconds to load
 

@@ -37,6 +37,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--seed", type=integer(0), default=0, help="random seed (default 0)")
     ap.add_argument("--plot", metavar="PNG", help="write the profile and roughness PSD to this PNG")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
+    outputs.add_overwrite_flag(ap)
     args = ap.parse_args(argv)
     if args.preset is None:
         for name in T.preset_names():
@@ -47,7 +48,7 @@ def main(argv: list[str]) -> int:
     if args.plot:
         source = (pathlib.Path(args.preset) if pathlib.Path(args.preset).is_file()
                   else resources.preset_path("terrains", args.preset))
-        outputs.figure_file(args.plot, inputs=[source], flag="--plot")
+        outputs.figure_file(args.plot, inputs=[source], flag="--plot", replace=args.overwrite)
     t = T.generate(spec, args.seed)
     s = summary(t)
     if args.plot:

@@ -113,9 +113,10 @@ def main(argv: list[str]) -> int:
     p.add_argument("--plot", metavar="PNG", help="write the eigenvalue-vs-speed plot here")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--no-progress", action="store_true")
+    outputs.add_overwrite_flag(p)
     args = ap.parse_args(argv)
     if args.plot:
-        outputs.figure_file(args.plot, inputs=[args.model], flag="--plot")
+        outputs.figure_file(args.plot, inputs=[args.model], flag="--plot", replace=args.overwrite)
 
     speeds = args.speeds
     names = dict(steer=args.steer, rear_wheel=args.rear_wheel, front_wheel=args.front_wheel)
