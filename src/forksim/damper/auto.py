@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from forksim.damper.integrate import BUF_FORCE, BUF_SENS, BUF_SIZE, BUF_YDOT, advance_buffer
+from forksim.damper.integrate import BUF_FORCE, BUF_SENS, BUF_SIZE, BUF_YDOT, advance_buffer, predict_buffer
 from forksim.damper.model import (IP_B, IP_L, IP_T, IP_U, IX_S, IX_VALVE, K_VALVE0, N_STATES, V_K,
                                   V_KSTOP, V_MASS, V_PRE, V_SG, V_STROKE, VALVE_BLOCK, damper_force, flows,
                                   open_area, pack)
@@ -135,6 +135,7 @@ class AutoTuningDamper:
         # (one array, one cheap compiled call that allocates nothing; see integrate.BUF_SIZE)
         self._buf = np.zeros(BUF_SIZE)
         self._y = self._buf[:N_STATES]
+        self._trial = np.zeros(BUF_SIZE)        # predict's copy of buf (its contents are scratch)
         self._t = 0.0
         self._lo = -self.params.piston_extension_m - 1e-9
         self._hi = self.params.piston_stroke_m + 1e-9
@@ -173,6 +174,17 @@ class AutoTuningDamper:
         out = np.empty(N_LOGGED)
         state_into(self._y, self._P, self._tab, out)
         return out
+
+    def predict(self, dt_s: float, travel_m: float, rate_m_s: float) -> tuple[float, float] | None:
+        """(force_n, rate_sensitivity_n_s_m) at the end of the step `advance(dt_s, travel_m, rate_m_s)`
+        would take, without taking it (the protocol's optional predictor: the coupling linearises the
+        damper's force about it). None where that step would be refused or does not converge."""
+        dt_s, travel_m, rate_m_s = float(dt_s), float(travel_m), float(rate_m_s)
+        if not (self._lo <= travel_m <= self._hi and dt_s > 0.0 and math.isfinite(rate_m_s)):
+            return None
+        if not predict_buffer(self._buf, self._trial, dt_s, travel_m, rate_m_s, self.substeps, self._P, self._tab):
+            return None
+        return float(self._trial[BUF_FORCE]), float(self._trial[BUF_SENS])
 
     # -- for the coupling's compiled mode (forksim.fork.coupling) ---------------------------
     def compiled_parts(self) -> tuple:

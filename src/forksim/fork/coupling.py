@@ -69,7 +69,7 @@ from numba import types
 from numba.experimental import structref
 
 from forksim.damper.auto import N_LOGGED, AutoTuningDamper, state_into
-from forksim.damper.integrate import BUF_FORCE, BUF_SENS, advance_buffer
+from forksim.damper.integrate import BUF_FORCE, BUF_SENS, BUF_SIZE, advance_buffer, predict_buffer
 from forksim.damper.model import N_STATES
 from forksim.damper.protocol import Damper, SensingDamper, Sensors
 from forksim.errors import DamperError, ForksimError, ParameterError, SimulationDiverged
@@ -90,8 +90,9 @@ PARAM = named_indices("ForkParam", ("base_damping_n_s_m", "timestep_s", "range_l
                                     "friction_coulomb_n", "friction_breakout_n", "friction_breakout_m_s",
                                     "bumper_engage_m", "bumper_linear_n_m", "bumper_cubic_n_m3"))
 #: The coupling's own state, shared by both modes (the compiled mode's `fstate`): the seal
-#: friction's damping of the step being taken (its force is that times the step's end rate).
-FSTATE = named_indices("ForkState", ("friction_damping_n_s_m",))
+#: friction's damping of the step being taken (its force is that times the step's end rate), and
+#: the joint's rate at that step's start (the next step's predictor extrapolates from it).
+FSTATE = named_indices("ForkState", ("friction_damping_n_s_m", "rate_prev_m_s"))
 #: Status of a compiled fork step (0 = fine); `ForkCoupling.error` says it in words.
 OK, SPRING_BAD, TRAVEL_BAD, NOT_CONVERGED = 0, 1, 2, 3
 
@@ -123,6 +124,7 @@ class CompiledFork(structref.StructRefProxy):
     fstate  FSTATE layout: the coupling's own state (shared with its Python mode)
     law     the spring's packed constants (forksim.fork.springs.LAW)
     buf, P, tab  the auto-tuning damper's live state and packed parameters (compiled_parts)
+    trial   (integrate.BUF_SIZE,) scratch: the damper's predicted step (predict_buffer)
     advanced     (1,) int64: how many steps the damper has been advanced through (the
             coupling's own counter, shared with its Python mode)
 
@@ -130,16 +132,17 @@ class CompiledFork(structref.StructRefProxy):
     compiled for this type serves both modes."""
 
 
-FIELDS_COMPILED_FORK = ("params", "law", "buf", "P", "tab", "advanced", "fstate")
+FIELDS_COMPILED_FORK = ("params", "law", "buf", "P", "tab", "advanced", "fstate", "trial")
 structref.define_proxy(CompiledFork, CompiledForkType, FIELDS_COMPILED_FORK)
 _F1 = types.Array(types.float64, 1, "C")
 COMPILED_FORK = CompiledForkType([("params", _F1), ("law", _F1), ("buf", _F1), ("P", _F1),
                                   ("tab", types.Array(types.float64, 3, "C")),
-                                  ("advanced", types.Array(types.int64, 1, "C")), ("fstate", _F1)])
+                                  ("advanced", types.Array(types.int64, 1, "C")), ("fstate", _F1),
+                                  ("trial", _F1)])
 
 
 @njit
-def _new_compiled_fork(params, law, buf, P, tab, advanced, fstate):
+def _new_compiled_fork(params, law, buf, P, tab, advanced, fstate, trial):
     f = structref.new(COMPILED_FORK)
     f.params = params
     f.law = law
@@ -148,6 +151,7 @@ def _new_compiled_fork(params, law, buf, P, tab, advanced, fstate):
     f.tab = tab
     f.advanced = advanced
     f.fstate = fstate
+    f.trial = trial
     return f
 
 
@@ -155,7 +159,29 @@ def inactive_compiled_fork() -> CompiledFork:
     """A CompiledFork with fast = 0: kernels compiled for the type skip the fork (Python mode,
     or a native MuJoCo fork)."""
     return _new_compiled_fork(np.zeros(len(PARAM)), np.zeros(1), np.zeros(N_STATES + 2), np.zeros(1),
-                              np.zeros((1, 1, 1)), np.zeros(1, dtype=np.int64), np.zeros(len(FSTATE)))
+                              np.zeros((1, 1, 1)), np.zeros(1, dtype=np.int64), np.zeros(len(FSTATE)), np.zeros(1))
+
+
+@njit(inline="always")
+def predicted_rate(v, v_prev):
+    """u_hat, the step's end rate the damper's force is linearised about: the step's start rate v
+    extrapolated by the last step's change (v_prev: the last step's start rate). Both modes."""
+    return 2.0 * v - v_prev
+
+
+@njit(inline="always")
+def _prediction(fork, x, v):
+    """The damper's (F_hat, S_hat, u_hat) for the step starting at (x, v) (module docstring): its
+    predicted step at u_hat, or its last step's force and sensitivity at u_hat = v where the
+    prediction is refused (travel outside the damper's stroke, a step that does not converge)."""
+    p = fork.params
+    dt = p[PARAM.timestep_s]
+    u = predicted_rate(v, fork.fstate[FSTATE.rate_prev_m_s])
+    xh = min(max(x + u * dt, p[PARAM.range_lo_m]), p[PARAM.range_hi_m])
+    if (p[PARAM.stroke_lo_m] <= xh <= p[PARAM.stroke_hi_m] and math.isfinite(u)
+            and predict_buffer(fork.buf, fork.trial, dt, xh, u, int(p[PARAM.substeps]), fork.P, fork.tab)):
+        return fork.trial[BUF_FORCE], fork.trial[BUF_SENS], u
+    return fork.buf[BUF_FORCE], fork.buf[BUF_SENS], v
 
 
 @njit
@@ -170,15 +196,16 @@ def set_force(fork, x, v, dof_damping, qfrc, compensate):
         return fs, 0.0, False
     fb, kb = bumper_law(x, p[PARAM.bumper_engage_m], p[PARAM.bumper_linear_n_m], p[PARAM.bumper_cubic_n_m3])
     df = friction_damping(v, p[PARAM.friction_coulomb_n], p[PARAM.friction_breakout_n], p[PARAM.friction_breakout_m_s])
-    s = fork.buf[BUF_SENS]
+    fd, s, u = _prediction(fork, x, v)
     dt = p[PARAM.timestep_s]
     d_new = p[PARAM.base_damping_n_s_m] + s + max(k, 0.0) * dt + kb * dt + df
-    f = -(fs + fb + fork.buf[BUF_FORCE]) + s * v
+    f = -(fs + fb + fd) + s * u
     if compensate:
         f = f + (dof_damping[dof] - d_new) * v
     dof_damping[dof] = d_new
     qfrc[dof] = f
     fork.fstate[FSTATE.friction_damping_n_s_m] = df
+    fork.fstate[FSTATE.rate_prev_m_s] = v
     return fs, fb, True
 
 
@@ -241,6 +268,7 @@ def compile_fast_mode() -> None:
     (forksim.bike.ride.load_kernels)."""
     f1, f2, f3 = (types.Array(types.float64, k, "C") for k in (1, 2, 3))
     advance_buffer.compile((f1, types.float64, types.float64, types.float64, types.int64, f1, f3))
+    predict_buffer.compile((f1, f1, types.float64, types.float64, types.float64, types.int64, f1, f3))
     state_into.compile((f1, f1, f3, f1))
     spring_law.compile((f1, types.float64))
     f8 = types.float64
@@ -330,9 +358,15 @@ class ForkCoupling:
         #: The damper's optional position stiffness (forksim.damper.protocol), 0 without it.
         self._damper_stiffness = getattr(damper, "position_stiffness_n_m", None)
         self._damper_k = 0.0
+        #: The damper's optional predictor (forksim.damper.protocol), None without it.
+        self._predict = getattr(damper, "predict", None)
+        if self._predict is not None and self._damper_stiffness is not None:
+            raise ParameterError(f"damper {self.damper_name} has both predict() and position_stiffness_n_m(): "
+                                 f"a predicted step already moves the travel, so the stiffness would count twice")
         self._qfrc_constraint = data.qfrc_constraint
         self._advanced = np.zeros(1, dtype=np.int64)  # steps finished (shared with the compiled mode)
         self._fstate = np.zeros(len(FSTATE))           # the coupling's state (shared with the compiled mode)
+        self._fstate[FSTATE.rate_prev_m_s] = self.rate_m_s
         self._compiled = None
 
     # --- the ride's split step ---------------------------------------------------------------
@@ -341,6 +375,7 @@ class ForkCoupling:
         self._advanced[0] = 0
         self._call("reset", self.damper.reset, self._damper_travel(), time_s=0.0)
         self._update_forces(0.0)
+        self._fstate[FSTATE.rate_prev_m_s] = self.rate_m_s     # no last step: predict at the rate now
         self._set_force(self.travel_m, self.rate_m_s, compensate=False)
 
     def step(self, n: int, row: np.ndarray | None) -> None:
@@ -392,8 +427,8 @@ class ForkCoupling:
         self._spring_force, k = self._spring_at(x, t)
         self._bumper_force, kb = bumper_law(x, *self._bp)
         df = friction_damping(v, *self._fr)
-        self._damping[self.dof] = (self._base_damping + self._sens + (max(k, 0.0) + kb + self._damper_k) * self._dt
-                                   + df)
+        s = self._prediction(x, v, t)[1]      # what before_step's law will predict (nothing is committed here)
+        self._damping[self.dof] = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * self._dt + df
 
     # --- the law, in Python ------------------------------------------------------------------
     def _set_force(self, x: float, v: float, *, compensate: bool, time_s: float = 0.0) -> float:
@@ -401,18 +436,36 @@ class ForkCoupling:
         fs, k = self._spring_at(x, time_s)
         fb, kb = bumper_law(x, *self._bp)
         df = friction_damping(v, *self._fr)
-        s = self._sens
+        fd, s, u = self._prediction(x, v, time_s)
         dt = self._dt
         d_new = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * dt + df
-        f = -(fs + fb + self._damper_force) + s * v
+        f = -(fs + fb + fd) + s * u
         if compensate:
             f = f + (float(self._damping[self.dof]) - d_new) * v
         self._damping[self.dof] = d_new
         self._qfrc[self.dof] = f
         self._fstate[FSTATE.friction_damping_n_s_m] = df
+        self._fstate[FSTATE.rate_prev_m_s] = v
         self._spring_force = fs
         self._bumper_force = fb
         return fs
+
+    def _prediction(self, x: float, v: float, time_s: float) -> tuple[float, float, float]:
+        """_prediction's choice through the damper's Python members: (F_hat, S_hat, u_hat) for the
+        step starting at (x, v) (module docstring)."""
+        if self._predict is None:
+            return self._damper_force, self._sens, v
+        u = float(predicted_rate(v, float(self._fstate[FSTATE.rate_prev_m_s])))
+        got = self._call("predict", self._predict, self._dt, self._damper_travel(x + u * self._dt), u, time_s=time_s)
+        if got is None:
+            return self._damper_force, self._sens, v
+        try:
+            fd, s = got
+        except (TypeError, ValueError):
+            raise DamperError(self.damper_name, time_s, f"predict() must return (force, sensitivity) or None, "
+                              f"got {got!r}") from None
+        fd, s = self._checked(fd, s, time_s, "predict()'s force", "predict()'s rate sensitivity")
+        return fd, s, u
 
     def _step_forces(self, v_end: float) -> None:
         """The friction and the hard stop's forces over the step that just ended at rate v_end (the
@@ -442,18 +495,7 @@ class ForkCoupling:
     def _update_forces(self, time_s: float) -> None:
         fd = self._call("force_n", self.damper.force_n, time_s=time_s)
         s = self._call("rate_sensitivity_n_s_m", self.damper.rate_sensitivity_n_s_m, time_s=time_s)
-        try:
-            fd, s = float(fd), float(s)
-        except (TypeError, ValueError):
-            raise DamperError(self.damper_name, time_s, f"force_n() and rate_sensitivity_n_s_m() must return "
-                              f"numbers, got {fd!r} and {s!r}") from None
-        if not math.isfinite(fd):
-            raise SimulationDiverged(time_s, f"{self.damper_name}: force_n() is {fd!r}",
-                                     component="damper")
-        if not (s >= 0.0 and math.isfinite(s)):
-            raise SimulationDiverged(time_s, f"{self.damper_name}: rate_sensitivity_n_s_m() is {s!r} "
-                                     f"(must be finite and >= 0)", component="damper")
-        self._damper_force, self._sens = fd, s
+        self._damper_force, self._sens = self._checked(fd, s, time_s)
         if self._damper_stiffness is not None:
             kd = self._call("position_stiffness_n_m", self._damper_stiffness, time_s=time_s)
             try:
@@ -464,6 +506,22 @@ class ForkCoupling:
                 raise DamperError(self.damper_name, time_s, f"position_stiffness_n_m() must return a finite "
                                   f"number >= 0, got {kd!r}")
             self._damper_k = kd
+
+    def _checked(self, fd, s, time_s: float, force_name: str = "force_n()",
+                 sens_name: str = "rate_sensitivity_n_s_m()") -> tuple[float, float]:
+        """A damper's force and rate sensitivity as floats: numbers, the force finite, the sensitivity
+        finite and >= 0, or the error naming the damper, the member that gave them and the time."""
+        try:
+            fd, s = float(fd), float(s)
+        except (TypeError, ValueError):
+            raise DamperError(self.damper_name, time_s, f"{force_name} and {sens_name} must return numbers, got "
+                              f"{fd!r} and {s!r}") from None
+        if not math.isfinite(fd):
+            raise SimulationDiverged(time_s, f"{self.damper_name}: {force_name} is {fd!r}", component="damper")
+        if not (s >= 0.0 and math.isfinite(s)):
+            raise SimulationDiverged(time_s, f"{self.damper_name}: {sens_name} is {s!r} (must be finite and >= 0)",
+                                     component="damper")
+        return fd, s
 
     def _write_row(self, x: float, v: float, fs: float, row: np.ndarray | None, time_s: float) -> None:
         if row is None:
@@ -541,7 +599,7 @@ class ForkCoupling:
              params[PARAM.friction_breakout_m_s]) = self._fr
             params[PARAM.bumper_engage_m], params[PARAM.bumper_linear_n_m], params[PARAM.bumper_cubic_n_m3] = self._bp
             self._compiled = _new_compiled_fork(params, np.array(self.spring.compiled_law()), buf, P, tab,
-                                                self._advanced, self._fstate)
+                                                self._advanced, self._fstate, np.zeros(BUF_SIZE))
         return self._compiled
 
     def error(self, status: int, n: int) -> SimulationDiverged:
