@@ -1,7 +1,8 @@
 """Fork benchmarks: passive damper advance cost, the coupling's overhead on the test stand, and
 the coupling's two modes per 1 ms step (the auto-tuning damper on the air spring, the
 benchmark's fork motion from bench_damper): the compiled mode's `fork_step` from compiled code
-(what the ride's kernel pays: coupling law, spring law, damper step, the /fork + /damper row)
+(what the ride's kernel pays: coupling law with the damper's predicted step, spring law, damper step,
+the /fork + /damper row)
 against the damper's step alone, and the Python mode's `ForkCoupling.step`."""
 
 from __future__ import annotations
@@ -89,7 +90,7 @@ def _modes(n: int, reps: int) -> list[dict]:
     return [{"name": "ForkCoupling compiled mode: fork_step per 1 ms step (law + spring + damper + row)",
              "value": us["compiled"], "unit": "us"},
             {"name": "  of which the damper's step alone (advance_buffer)", "value": us["alone"], "unit": "us"},
-            {"name": "  coupling law, spring law and the row", "value": us["compiled"] - us["alone"], "unit": "us"},
+            {"name": "  coupling law (with the damper's predicted step), spring law and the row", "value": us["compiled"] - us["alone"], "unit": "us"},
             {"name": "ForkCoupling Python mode: step() per 1 ms step (same damper)", "value": us["python"],
              "unit": "us"}]
 

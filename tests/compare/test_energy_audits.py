@@ -1,6 +1,7 @@
 """The comparison's whole-system metrics checked by independent routes on real rides: the climb's
 energy budget (every force's work against the rider's), and the peak axial fork force against a
-force balance on the fork's lower leg at a drop's landing."""
+force balance on the fork's lower leg at a drop's landing, and for the auto-tuning forks wherever
+their force rises against a locked oil column or a valve opens within a step."""
 
 import itertools
 
@@ -83,3 +84,16 @@ def test_the_peak_axial_fork_force_on_a_drop_is_the_force_balance_on_the_lower_l
     values, audits = ride_metrics(w)
     assert values["peak_fork_force_n"] == pytest.approx(force[i])
     assert next(a for a in audits if a.metric == "peak_fork_force_n").ok, damper
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["climb-seated", "sprint-standing", "edge-10cm-6ms"])
+@pytest.mark.parametrize("damper", ["auto", "auto-onset", "auto-noqr"])
+def test_the_auto_forks_peak_axial_force_is_the_force_balance_on_the_lower_leg(name, damper):
+    # Pedalling against the locked column (climb, sprint) and the square edge's hit (a valve opening
+    # within a step): the force the coupling applied (the balance) is the damper's logged force.
+    w = _window(name, damper)
+    values, audits = ride_metrics(w)
+    audit = next(a for a in audits if a.metric == "peak_fork_force_n")
+    assert audit.ok, audit
+    assert values["peak_fork_force_n"] == pytest.approx(audit.independent, rel=0.005), damper

@@ -109,7 +109,8 @@ def _peak_fork_force(w: Window):
 
 
 #: The force balance's peak may differ from the logged peak by this fraction (chosen: 3 %, the
-#: margin a fork designer's load case tolerates; on drop-1.0m 0.004-0.1 %, auto-noqr 1.7 %).
+#: margin a fork designer's load case tolerates; on compare --quick every ride is within 1.6 %, the
+#: auto-tuning forks within 0.1 %).
 FORCE_BALANCE_TOLERANCE = 0.03
 
 

@@ -32,6 +32,16 @@ last state, for a damper whose force is held by its deflection (the rigid fork's
 coupling then treats that stiffness as it treats the spring's, at the step's end travel, so a
 stiff lock is integrated by backward Euler and its logged force is the force it applied. A
 damper without it is a function of its rate and its own states, as before.
+
+Also optional, in either version: `predict(dt_s, travel_m, rate_m_s)`, the `(force_n,
+rate_sensitivity_n_s_m)` at the end of the step `advance(dt_s, travel_m, rate_m_s)` would take,
+without taking it (the damper's state is left as it was), or None where it cannot say. The
+coupling then linearises the damper's force over each step about that predicted step, at the
+step's start rate extrapolated by the last step's change, instead of about the last step: for a
+damper whose force moves at a constant rate (an oil column that stiffens with travel, valves that
+open within a step) the force applied is then its end-of-step force (forksim.fork.coupling).
+A damper has either `predict` or `position_stiffness_n_m`, not both (a predicted step already
+moves the travel); the auto-tuning damper has `predict`.
 """
 
 from __future__ import annotations

@@ -2,26 +2,40 @@
 
 The coupling law. With the joint's travel x_n and rate v_n at the start of step n,
 
-    F_n = damper.force_n() + spring.force_n(x_n) + F_b(x_n)
-    S   = damper.rate_sensitivity_n_s_m()          (dF/dv of the damper's last step)
+    F_n = spring.force_n(x_n) + F_b(x_n)
     K   = spring.stiffness_n_m(x_n) (clipped at 0) + K_b(x_n) + K_d
     K_d = damper.position_stiffness_n_m()          (optional: the rigid fork's lock; else 0)
     D_f = friction.friction_damping(v_n)           (seal friction's secant, forksim.fork.friction)
-    model.dof_damping[dof] = D_n = base + S + K dt + D_f  (MuJoCo integrates joint damping implicitly)
-    data.qfrc_applied[dof] = -F_n + S v_n
+    the damper's force over the step, linearised about the end rate u_hat:
+      with the optional predictor (the auto-tuning damper's):
+        u_hat = 2 v_n - v_{n-1}                    (the start rate extrapolated by the last step's change)
+        F_hat, S_hat = damper.predict(dt, x_n + u_hat dt, u_hat)   (its step there, not taken)
+      without it, or where it declines (None):
+        u_hat = v_n,  F_hat = damper.force_n(),  S_hat = damper.rate_sensitivity_n_s_m()
+    model.dof_damping[dof] = D_n = base + S_hat + K dt + D_f  (MuJoCo integrates joint damping implicitly)
+    data.qfrc_applied[dof] = -(F_n + F_hat) + S_hat u_hat
 
 so the net generalized force MuJoCo applies over the step is
-`-(F_n + S (v_{n+1} - v_n) + K dt v_{n+1} + D_f v_{n+1})`: the first-order prediction of
-`-F_{n+1}`, with the damper's, the spring's and the bottom-out bumper's (F_b, K_b:
-forksim.fork.bumper) force linearised about the state and evaluated at the step's END rate,
-plus the seal friction `D_f v_{n+1}`, implicit too (a stuck fork holds, a sliding one feels its
-Coulomb level, forksim.fork.friction). That is a backward-Euler
-(linearly implicit) step of the fork forces, stable for any stiffness: the
-update factor of a stiff spring-damper `k, c` on mass `m` becomes
+`-(F_hat + S_hat (v_{n+1} - u_hat) + F_n + K dt v_{n+1} + D_f v_{n+1})`: the first-order
+prediction of `-F_{n+1}`, with the damper's, the spring's and the bottom-out bumper's (F_b, K_b:
+forksim.fork.bumper) force linearised and evaluated at the step's END rate, plus the seal
+friction `D_f v_{n+1}`, implicit too (a stuck fork holds, a sliding one feels its Coulomb level,
+forksim.fork.friction). That is a backward-Euler (linearly implicit) step of the fork forces,
+stable for any stiffness: the update factor of a stiff spring-damper `k, c` on mass `m` becomes
 `1 / (1 + (c + k dt) dt / m)` in place of the explicit one whose modulus exceeds 1 when
 `dt > ~2 / omega`. After the step the damper is advanced exactly once, at the step's end
 rate over the step, ending at the step's end travel (clipped to the joint's range: MuJoCo's
 limit is soft), as the Damper protocol says. `base` is any damping the MJCF gives the joint.
+
+Why the predictor. A damper with internal states (an oil column, valves) changes its force even
+at a constant rate: a locked column stiffens by beta A^2 / V per metre, a valve opens or shuts
+within a step. Linearised about its last step (u_hat = v_n) the applied force leaves that change
+out and lags the damper's own end-of-step force, the one the /fork row logs (by 4-11 % at the
+peaks of the auto-tuning forks in the comparison's climb, sprint and square edge). Linearised
+about its own step at the extrapolated end rate, the two agree within 0.1 % there
+(tests/compare/test_energy_audits.py; on the test stand, tests/fork/test_coupling_predictor.py).
+For a memoryless damper (F(v)) both give the same force; the predictor costs one more damper
+step per physics step.
 The joint's limit (MuJoCo's) is the hard stop behind the bumper; its force (`qfrc_constraint`
 on the dof) is logged on its own and counted in the axial force.
 
@@ -44,7 +58,8 @@ Two call orders, the same law:
   steps and of the ride), and the next `step` then only sets the force.
 - Whole step (the test stand, forksim.fork.rig): `before_step()`, `mujoco.mj_step`,
   `after_step(dt)`; after_step writes the next step's D (it depends only on the damper's
-  last advance and the end travel), so mj_step's passive force already uses it.
+  last advance, the end travel and rate, and the step's start rate), so mj_step's passive
+  force already uses it.
 
 Two modes, one object. The Python mode calls the spring and the damper through their
 Python members: any spring, any damper (a user's plugin, the passive dampers). Version-2
@@ -55,7 +70,8 @@ coupling was made. For the auto-tuning damper on a built-in spring (exact types)
 coupling also has a compiled mode, `compiled()`: the same arithmetic in compiled functions
 (`fork_step`) that the ride's compiled kernel calls, on the same arrays; the
 spring laws are forksim.fork.springs' own compiled ones, the damper step the damper's own
-(`advance_buffer`, what AutoTuningDamper.advance calls). tests/fork/test_coupling_modes.py
+(`advance_buffer`, what AutoTuningDamper.advance calls; its prediction `predict_buffer`, what
+AutoTuningDamper.predict calls). tests/fork/test_coupling_modes.py
 checks the two modes array for array.
 """
 

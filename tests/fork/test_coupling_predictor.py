@@ -1,0 +1,129 @@
+"""The coupling's damper predictor: the force MuJoCo applies over a step is the damper's own step
+(taken ahead at the extrapolated end rate), so it is the end-of-step force the fork logs, checked by
+a force balance on the test stand's lowers; the predictor leaves the damper as it was."""
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from forksim.damper.auto import AutoTuningDamper
+from forksim.damper.passive import LinearDamper
+from forksim.errors import DamperError, ParameterError, SimulationDiverged
+from forksim.fork import coupling as fc
+from forksim.fork.registry import make_damper
+from forksim.fork.rig import StandRig
+from forksim.fork.springs import CoilSpring, air_spring_for_sag
+
+
+class Unpredicted(AutoTuningDamper):
+    """The auto-tuning damper without its predictor: the coupling linearises it about its last step."""
+
+    predict = None
+
+
+def stand_drop_mismatch(damper, height_m=0.3):
+    """Drop the stand onto flat; per step after touchdown, |force balance on the lowers - logged axial
+    force| (the lowers: tyre force up, weight, the fork's axial force down), and the peak force."""
+    rig = StandRig(damper, air_spring_for_sag(damper=damper))
+    rig.place(0.0, -height_m)
+    out = rig.run(1.0)
+    dt, m = rig.model.opt.timestep, rig.unsprung_mass_kg
+    axle_v = out["sprung_velocity_m_s"] + out["rate_m_s"]
+    # row i is the end of step i; the tyre force step i applied was computed after step i-1
+    balance = out["tire_force_n"][:-1] - m * rig.g_m_s2 - m * np.diff(axle_v) / dt
+    force = out["force_n"][1:]
+    # off the top-out stop (whose soft limit releases over the step the fork leaves it)
+    moving = out["travel_m"][1:] > 1e-3
+    assert np.count_nonzero(moving) > 100
+    return float(np.max(np.abs(balance - force)[moving])), float(np.max(np.abs(force))), out
+
+
+@pytest.mark.parametrize("name", ["auto", "auto-onset", "auto-noqr"])
+def test_on_the_stand_the_force_applied_is_the_force_logged(name):
+    # A 0.3 m drop: the locked oil column takes the landing, the valves open within a few steps.
+    mismatch, peak, out = stand_drop_mismatch(make_damper(name))
+    assert peak > 1500.0                       # a hard landing
+    assert out["damper.locked_out"].min() == 0.0 < out["damper.locked_out"].max()
+    assert mismatch <= 0.01 * peak, (name, mismatch, peak)
+
+
+def test_without_the_predictor_the_applied_force_lags_the_damper():
+    # The linear prediction F_n + S (v' - v) leaves out how the damper's force moves at constant rate
+    # (a locked column's stiffness times the step's travel, a valve opening): 6 % of the peak.
+    with_predictor = stand_drop_mismatch(AutoTuningDamper())[0]
+    mismatch, peak, _ = stand_drop_mismatch(Unpredicted())
+    assert mismatch > 0.03 * peak
+    assert mismatch > 5.0 * with_predictor
+
+
+def test_predict_is_the_step_advance_would_take_and_changes_nothing():
+    d = AutoTuningDamper()
+    d.reset(0.03)
+    d.advance(1e-3, 0.0312, 1.2)               # compressing: the spool opens
+    before = (d.full_state, d.force_n(), d.rate_sensitivity_n_s_m())
+    predicted = d.predict(1e-3, 0.0330, 1.8)
+    np.testing.assert_array_equal(d.full_state, before[0])
+    assert (d.force_n(), d.rate_sensitivity_n_s_m()) == before[1:]
+    d.advance(1e-3, 0.0330, 1.8)
+    assert predicted == (d.force_n(), d.rate_sensitivity_n_s_m())
+    assert d.predict(1e-3, 1.0, 1.0) is None   # outside the damper's stroke: no prediction
+
+
+def _fork_model():
+    xml = """<mujoco><option timestep="0.001" integrator="implicitfast"/>
+      <worldbody><body name="lower"><joint name="fork" type="slide" axis="0 0 1" range="0 0.15"/>
+      <inertial pos="0 0 0" mass="3" diaginertia="0.01 0.01 0.01"/></body></worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    return m, mujoco.MjData(m)
+
+
+def test_a_damper_with_both_a_predictor_and_a_position_stiffness_is_refused():
+    class Both(LinearDamper):
+        def predict(self, dt_s, travel_m, rate_m_s):
+            return 0.0, 0.0
+
+        def position_stiffness_n_m(self):
+            return 1e6
+
+    m, d = _fork_model()
+    with pytest.raises(ParameterError, match="count twice"):
+        fc.ForkCoupling(m, d, "fork", Both(), CoilSpring())
+
+
+@pytest.mark.parametrize("answer, error", [((math.nan, 1.0), SimulationDiverged), ((1.0, -1.0), SimulationDiverged),
+                                           ("no", DamperError)])
+def test_a_bad_prediction_names_the_damper(answer, error):
+    class Bad(LinearDamper):
+        def predict(self, dt_s, travel_m, rate_m_s):
+            return answer
+
+    m, d = _fork_model()
+    d.qpos[0] = 0.02
+    mujoco.mj_forward(m, d)
+    c = fc.ForkCoupling(m, d, "fork", Bad(), CoilSpring(), fast=False)
+    with pytest.raises(error, match="Bad.*predict"):
+        c.reset()
+
+
+def test_a_predictor_that_declines_leaves_the_linear_law():
+    # predict() -> None: the coupling uses the last step's force and sensitivity, as for a damper
+    # without a predictor (the same trajectory, bit for bit).
+    class Declines(LinearDamper):
+        def predict(self, dt_s, travel_m, rate_m_s):
+            return None
+
+    runs = []
+    for damper in (LinearDamper(), Declines()):
+        m, d = _fork_model()
+        d.qpos[0], d.qvel[0] = 0.02, 1.2
+        mujoco.mj_forward(m, d)
+        c = fc.ForkCoupling(m, d, "fork", damper, CoilSpring(), fast=False)
+        c.reset()
+        for _ in range(200):
+            c.before_step()
+            mujoco.mj_step(m, d)
+            c.after_step()
+        runs.append((float(d.qpos[0]), float(d.qvel[0])))
+    assert runs[0] == runs[1]
