@@ -140,3 +140,16 @@ def test_the_package_and_its_docs_cite_nothing_outside_the_repository():
     outside = ("shared/design", "../shared", "shared/seed", "design note")
     hits = [f"{p.name}: {word}" for p in texts for word in outside if word in p.read_text(encoding="utf-8")]
     assert not hits, hits
+
+
+def test_no_test_skips_on_forksims_own_modules():
+    # a test that skips when forksim's own module is missing cannot fail for the bug it is for
+    tests = pathlib.Path(__file__).resolve().parent
+    offenders = []
+    for path in tests.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and node.func.attr == "importorskip" and node.args
+                    and isinstance(node.args[0], ast.Constant) and str(node.args[0].value).startswith("forksim")):
+                offenders.append(f"{path.relative_to(tests)}:{node.lineno}")
+    assert not offenders, offenders

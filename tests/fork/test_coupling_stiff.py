@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from forksim.damper.passive import LinearDamper, LockoutDamper
-from forksim.errors import ParameterError
+from forksim.errors import ParameterError, SimulationDiverged
 from forksim.fork.coupling import ForkCoupling
 from forksim.fork.springs import CoilSpring
 
@@ -35,7 +35,11 @@ def simulate(damper, spring, *, mass, x0, steps, naive=False):
         else:
             c.before_step()
         mujoco.mj_step(m, d)
-        c.after_step(m.opt.timestep)
+        try:
+            c.after_step(m.opt.timestep)
+        except SimulationDiverged:      # the damper's force beyond any fork's: blown up
+            assert naive
+            break
         x.append(c.travel_m)
         e.append(0.5 * mass * c.rate_m_s**2 + spring.energy_j(c.travel_m))
         if not math.isfinite(e[-1]) or e[-1] > 1e9:

@@ -92,7 +92,6 @@ def test_users_constructor_error_becomes_a_parameter_error(tmp_path):
 
 
 def test_auto_dampers_by_name():
-    pytest.importorskip("forksim.damper.auto")
     from forksim.damper.auto import AutoTuningDamper
     from forksim.damper.params import BIKE
     auto, noqr = make_damper("auto"), make_damper("auto-noqr")
@@ -102,7 +101,6 @@ def test_auto_dampers_by_name():
 
 
 def test_auto_params_from_toml_round_trip(tmp_path):
-    pytest.importorskip("forksim.damper.auto")
     from forksim.damper.params import BIKE, dump_params
     f = tmp_path / "bike.toml"
     f.write_text(dump_params(BIKE))

@@ -152,9 +152,8 @@ def test_rig_model_loads_and_steps_without_warnings():
     assert m.joint("fork").range.tolist() == [0.0, 0.12] and d.qpos.shape == (2,)
 
 
-# --- the auto-tuning damper, once the hydraulics engineer's module exists ------------------------
+# --- the auto-tuning damper --------------------------------------------------------------------
 def _auto():
-    pytest.importorskip("forksim.damper.auto")
     return make_damper("auto")
 
 
