@@ -49,6 +49,35 @@ def test_on_the_stand_the_force_applied_is_the_force_logged(name):
     assert mismatch <= 0.01 * peak, (name, mismatch, peak)
 
 
+def test_on_the_stand_a_locked_columns_force_applied_is_the_force_logged():
+    # The passive lockout's oil column (the electronic's locked circuit; the stand has no sensor for
+    # the electronic itself): its force rises at k (v - q(F)) whatever the rate's change, which the
+    # last step's F + S dv left out (12 %).
+    mismatch, peak, out = stand_drop_mismatch(make_damper("lockout"))
+    assert peak > 1500.0
+    assert mismatch <= 0.01 * peak, (mismatch, peak)
+
+
+def test_the_electronic_predicts_the_circuit_its_next_step_runs_in():
+    from forksim.damper.electronic import ElectronicDamper
+    from forksim.damper.protocol import Sensors
+
+    d = ElectronicDamper()
+    d.reset(0.03)
+    dt, v = 1e-3, 0.4
+    t = 0.0
+    for n in range(12):                        # a trigger at t = 1 ms opens the circuit 3 ms later
+        d.sense(Sensors(t_s=t, axle_accel_m_s2=200.0 if n == 1 else 0.0))
+        d.advance(dt, 0.03, v)
+        t = (n + 1) * dt
+        predicted = d.predict(dt, 0.03, v)
+        d_next = __import__("copy").deepcopy(d)
+        d_next.sense(Sensors(t_s=t, axle_accel_m_s2=0.0))
+        d_next.advance(dt, 0.03, v)
+        assert predicted == pytest.approx((d_next.force_n(), d_next.rate_sensitivity_n_s_m()), rel=1e-12), n
+    assert d.is_open
+
+
 def test_without_the_predictor_the_applied_force_lags_the_damper():
     # The linear prediction F_n + S (v' - v) leaves out how the damper's force moves at constant rate
     # (a locked column's stiffness times the step's travel, a valve opening): 6 % of the peak.

@@ -128,15 +128,34 @@ class ElectronicDamper:
             while nxt <= t + eps:        # steps longer than the sample period: sample every step
                 nxt += p.sample_period_s
             self._next_sample_s = nxt
+        self._sensed_s = t
         while self._pending and self._pending[0] + p.latency_s <= t + eps:
             self._effective_trigger_s = self._pending.popleft()
-        want_open = (self._effective_trigger_s is not None
-                     and t < self._effective_trigger_s + p.latency_s + p.open_hold_s - eps)
+        want_open = self._open_at(t, self._effective_trigger_s)
         if want_open and self._locked:
             self._locked = False
         elif not want_open and not self._locked:
             self._locked = True          # the oil column takes the force the fork had
             self._lock_force = self._force
+
+    def _open_at(self, t: float, trigger_s: float | None) -> bool:
+        """The switch's rule: open from `latency_s` after the trigger in effect until `open_hold_s` later."""
+        p = self.params
+        eps = 1e-9 * max(1.0, abs(t))
+        return trigger_s is not None and t < trigger_s + p.latency_s + p.open_hold_s - eps
+
+    def _circuit_at(self, t: float) -> bool:
+        """Whether the step starting at t runs open, from the triggers already sampled (what `sense`
+        at t will decide; a sample taken at t itself acts `latency_s` later, so only a zero latency
+        can change it)."""
+        p = self.params
+        eps = 1e-9 * max(1.0, abs(t))
+        trigger = self._effective_trigger_s
+        for s in self._pending:
+            if s + p.latency_s > t + eps:
+                break
+            trigger = s
+        return self._open_at(t, trigger)
 
     @property
     def is_open(self) -> bool:
@@ -153,6 +172,7 @@ class ElectronicDamper:
         self._samples = 0
         self._next_sample_s: float | None = None
         self._effective_trigger_s: float | None = None
+        self._sensed_s: float | None = None    # the last sense's time (the step it set the circuit of)
         self._pending.clear()
 
     def advance(self, dt_s: float, travel_m: float, rate_m_s: float) -> None:
@@ -163,6 +183,18 @@ class ElectronicDamper:
         else:
             (f, sens), opening = two_stage_step(self.params.open, v), 0.0
         self._force, self._rate, self._sens, self._opening = f, v, sens, opening
+
+    def predict(self, dt_s: float, travel_m: float, rate_m_s: float) -> tuple[float, float]:
+        """(force_n, rate_sensitivity_n_s_m) at the end of the next step, without taking it (the
+        protocol's predictor): in the circuit that step will run in (the next `sense` comes one step
+        after the last), the locked column's step or the open curve at the rate."""
+        v = float(rate_m_s)
+        is_open = self._circuit_at(self._sensed_s + dt_s) if self._sensed_s is not None else not self._locked
+        if is_open:
+            return two_stage_step(self.params.open, v)
+        f0 = self._lock_force if self._locked else self._force     # a switch takes the force the fork had
+        f, _, _, sens = lockout_step(self.params.locked, f0, v, dt_s)
+        return f, sens
 
     def force_n(self) -> float:
         return self._force

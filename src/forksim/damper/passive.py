@@ -338,6 +338,13 @@ class LockoutDamper:
         f, q, opening, sens = lockout_step(self.params, self._force, float(rate_m_s), dt_s)
         self._force, self._rate, self._flow, self._opening, self._sens = f, float(rate_m_s), q, opening, sens
 
+    def predict(self, dt_s: float, travel_m: float, rate_m_s: float) -> tuple[float, float]:
+        """(force_n, rate_sensitivity_n_s_m) at the end of the step `advance` would take, without
+        taking it (the protocol's predictor): the oil column's force moves at a constant rate, so the
+        force applied over a step is linearised about this step, not the last."""
+        f, _, _, sens = lockout_step(self.params, self._force, float(rate_m_s), dt_s)
+        return f, sens
+
     def force_n(self) -> float:
         return self._force
 

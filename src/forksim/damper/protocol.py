@@ -41,7 +41,7 @@ step's start rate extrapolated by the last step's change, instead of about the l
 damper whose force moves at a constant rate (an oil column that stiffens with travel, valves that
 open within a step) the force applied is then its end-of-step force (forksim.fork.coupling).
 A damper has either `predict` or `position_stiffness_n_m`, not both (a predicted step already
-moves the travel); the auto-tuning damper has `predict`.
+moves the travel); the auto-tuning, lockout and electronic dampers have `predict`.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ The coupling law. With the joint's travel x_n and rate v_n at the start of step 
     K_d = damper.position_stiffness_n_m()          (optional: the rigid fork's lock; else 0)
     D_f = friction.friction_damping(v_n)           (seal friction's secant, forksim.fork.friction)
     the damper's force over the step, linearised about the end rate u_hat:
-      with the optional predictor (the auto-tuning damper's):
+      with the optional predictor (the auto-tuning, lockout and electronic dampers'):
         u_hat = 2 v_n - v_{n-1}                    (the start rate extrapolated by the last step's change)
         F_hat, S_hat = damper.predict(dt, x_n + u_hat dt, u_hat)   (its step there, not taken)
       without it, or where it declines (None):
