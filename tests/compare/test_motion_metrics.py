@@ -36,13 +36,17 @@ def test_ride_height_while_pedalling_against_static_sag():
 
 def test_locked_out_is_motion_for_every_fork_and_the_valve_flag_its_own_figure():
     n = 6000
-    travel = np.full(n, 0.03)
     rate = np.zeros(n)
     rate[3000:] = 0.08 * np.sin(2 * np.pi * 2.8 * np.arange(n - 3000) * DT)   # still, then bobbing
+    travel = 0.03 + np.concatenate([[0.0], np.cumsum(rate[:-1]) * DT])
     flag = np.ones(n)                                          # the valve says locked all along
     m, _ = ride_metrics(Window(_signals(travel, rate, locked_flag=flag), pedalling=False))
-    # (the still span runs on ~7 ms into the bob, until its rate passes 10 mm/s)
-    assert m["locked_pct"] == pytest.approx(100 * (3000 - ev.LOCKED_MIN_S / DT) / n, abs=0.2)
+    # (the still span runs on into the bob until its travel has moved LOCKED_BAND_M: 80 mm/s sin(w t)
+    # integrates to (80 mm/s / w) (1 - cos(w t)); its reversals span more than the band per window,
+    # so the bob is never locked)
+    w = 2 * np.pi * 2.8
+    run_on_s = np.arccos(1.0 - ev.LOCKED_BAND_M * w / 0.08) / w
+    assert m["locked_pct"] == pytest.approx(100 * (3000 + (run_on_s - ev.LOCKED_MIN_S) / DT) / n, abs=0.05)
     assert m["lock_valve_pct"] == pytest.approx(100.0)
     passive, _ = ride_metrics(Window(_signals(travel, rate), pedalling=False))   # no valve: same rule
     assert passive["locked_pct"] == m["locked_pct"] and passive["lock_valve_pct"] is None
@@ -57,8 +61,9 @@ def test_on_the_seated_climb_the_auto_fork_rides_above_its_sag_and_is_locked_whe
     auto, linear = (ride_scenario(sc, d, 0) for d in ("auto", "linear"))
     assert auto.error is None and linear.error is None
     a, b = auto.metrics, linear.metrics
-    # (the linear fork's seals hold it for a moment at each reversal of its bob: 5 % of the climb)
-    assert a["locked_pct"] > 80.0 and b["locked_pct"] < 10.0
+    # (the linear fork's seals hold it for a moment at each reversal of its bob, 43 ms median under
+    # 1 mm/s, shorter than the rule's window: 1.7 % of the climb reads locked)
+    assert a["locked_pct"] > 80.0 and b["locked_pct"] < 5.0
     # equal setups: both forks sit at nearly the same static travel seated (their curves are equal at
     # the standing sag and at bottom-out, and within 3 % between: 22.5 and 22.8 mm), so the shifts
     # differ as the heights do

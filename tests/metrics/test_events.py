@@ -68,26 +68,90 @@ def test_flight_open_at_the_end_is_reported_by_finish():
 
 # ---- locked out: the fork did not move ---------------------------------------------------------
 
-def test_a_still_fork_is_locked_from_the_minimum_time_on_and_a_bobbing_one_never():
+W, BAND = ev.LOCKED_MIN_S, ev.LOCKED_BAND_M
+
+
+def test_a_still_fork_is_locked_from_the_window_on_and_a_creep_by_its_mean_rate():
     t = np.arange(0.0, 2.0, DT)
-    still = ev.locked_out(t, np.zeros_like(t))
-    assert not still[: int(ev.LOCKED_MIN_S / DT)].any() and still[int(ev.LOCKED_MIN_S / DT):].all()
-    # pedal bob: 2 strokes per crank rev at 85 rpm, 80 mm/s peak, passes 0 twice per cycle
-    bob = 0.08 * np.sin(2 * np.pi * 2 * 85 / 60 * t)
-    assert not ev.locked_out(t, bob).any()
-    # a valve's bleed creeping at 5 mm/s is locked; 15 mm/s is moving
-    assert ev.locked_out(t, np.full_like(t, 0.005))[100:].all()
-    assert not ev.locked_out(t, np.full_like(t, -0.015)).any()
+    still = ev.locked_out(t, np.full_like(t, 0.03))
+    k = int(round(W / DT))
+    assert not still[:k].any() and still[k:].all()
+    # a creep at constant rate v spans v W over the window: locked below LOCKED_RATE_M_S, not above
+    assert ev.locked_out(t, 0.03 + 0.95 * ev.LOCKED_RATE_M_S * t)[k:].all()
+    assert not ev.locked_out(t, 0.03 - 1.05 * ev.LOCKED_RATE_M_S * t).any()
+
+
+def test_a_sinusoid_is_locked_by_its_amplitude_against_the_band_not_by_its_rate():
+    t = np.arange(0.0, 2.0, DT / 4)
+    f = 30.0                     # >= 3 periods per window: the range over any window is 2 A
+    small = 0.03 + 0.45 * BAND * np.sin(2 * np.pi * f * t)     # range 0.9 BAND, peak rate >> 10 mm/s
+    assert ev.locked_out(t, small)[t >= W].all()
+    large = 0.03 + 0.55 * BAND * np.sin(2 * np.pi * f * t)     # range 1.1 BAND
+    assert not ev.locked_out(t, large).any()
+
+
+def test_a_pedal_bob_is_locked_at_its_reversals_only_below_the_stated_peak_rate():
+    # the range over a window centred on a reversal is A (1 - cos(pi f W)): the bob counts as
+    # locked there only if its peak rate V = 2 pi f A is under V_crit (events' LOCKED_MIN_S note)
+    f = 2 * 85 / 60                       # two strokes per crank revolution at 85 rpm
+    v_crit = 2 * np.pi * f * BAND / (1 - np.cos(np.pi * f * W))
+    t = np.arange(0.0, 5.0, DT / 4)
+    for v_peak, locked in ((1.02 * v_crit, False), (0.97 * v_crit, True), (0.080, False)):
+        bob = 0.03 + v_peak / (2 * np.pi * f) * np.sin(2 * np.pi * f * t)
+        assert ev.locked_out(t, bob).any() == locked, v_peak
+
+
+def _stick_slip(dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """A fork held by its seals for 380 ms, then slipping 4 mm in 20 ms, period after period, with a
+    seal chatter of 20 um at 200 Hz while held (its rate peaks at 25 mm/s, over LOCKED_RATE_M_S)."""
+    t = np.arange(0.0, 4.0, dt_s)
+    phase = np.mod(t, 0.4)
+    slip = np.clip((phase - 0.38) / 0.02, 0.0, 1.0)
+    x = 0.02 + 0.004 * (np.floor(t / 0.4) + slip) + 2e-5 * np.sin(2 * np.pi * 200 * t) * (phase < 0.38)
+    return t, x
+
+
+def test_a_stick_slip_signal_gives_one_locked_fraction_at_every_sample_rate():
+    # unlocked from BAND into a slip (less the chatter's 0.04 mm, at 200 mm/s) until the window has
+    # left all but that last part of it: 20 ms + W - 2 (BAND - 0.04 mm) / 0.2 m/s of each 400 ms;
+    # the samples round each end by up to a step (0.25 % of a period at 1 ms)
+    ramp_s = (BAND - 4e-5) / 0.2
+    expected = 1.0 - (0.02 + W - 2 * ramp_s) / 0.4
+    fractions = []
+    for dt in (1e-3, 5e-4, 2.5e-4):
+        t, x = _stick_slip(dt)
+        assert np.max(np.abs(np.gradient(x, t))[np.mod(t, 0.4) < 0.37]) > ev.LOCKED_RATE_M_S
+        m = ev.locked_out(t, x)
+        fractions.append(np.mean(m[(t >= 0.4) & (t < 3.6 - 1e-9)]))   # eight whole periods
+    assert fractions == pytest.approx([expected] * 3, abs=0.004)
+    assert max(fractions) - min(fractions) < 0.003
 
 
 def test_locked_time_is_continuous_in_the_length_of_a_still_span():
-    # a span a little longer than the minimum adds a little, not the whole span: no jump with the step
+    # a span a little longer than the window adds a little, not the whole span: no jump with the step.
+    # Moving at 0.5 m/s on either side, the window also holds up to BAND / 0.5 m/s of that motion:
+    # locked from W - BAND / 0.5 m/s after the span opens to BAND / 0.5 m/s after it closes
     for dt in (1e-3, 2.5e-4):
         t = np.arange(0.0, 1.0, dt)
-        rate = np.full_like(t, 0.05)
-        rate[(t >= 0.2) & (t < 0.2 + ev.LOCKED_MIN_S + 0.005)] = 0.0
-        locked_s = np.count_nonzero(ev.locked_out(t, rate)) * dt
-        assert locked_s == pytest.approx(0.005, abs=dt + 1e-12)
+        for extra_s in (0.005, 0.006):
+            span = (t >= 0.2) & (t < 0.2 + W + extra_s)
+            rate = np.where(span, 0.0, 0.5)
+            x = np.concatenate([[0.0], np.cumsum(rate[:-1]) * dt])
+            locked_s = np.count_nonzero(ev.locked_out(t, x)) * dt
+            assert locked_s == pytest.approx(extra_s + 2 * BAND / 0.5, abs=dt + 1e-12)
+
+
+def test_locked_out_takes_any_sample_spacing_and_checks_its_input():
+    rng = np.random.default_rng(1)
+    t = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, 2000))
+    x = np.cumsum(rng.normal(0.0, 1e-4, t.size))
+    m = ev.locked_out(t, x)
+    for i in range(t.size):          # the rule written out, sample by sample
+        w = x[(t >= t[i] - W - 1e-9) & (t <= t[i])]
+        assert m[i] == (t[i] - t[0] >= W - 1e-9 and w.max() - w.min() < BAND)
+    from forksim.errors import ParameterError
+    with pytest.raises(ParameterError, match="travel_m"):
+        ev.locked_out(t, x[:-1])
 
 
 def test_the_summary_reports_the_motion_rule_beside_the_valve_flag():
@@ -95,9 +159,10 @@ def test_the_summary_reports_the_motion_rule_beside_the_valve_flag():
 
     tel = _ride()
     n = tel["/fork"]["t_s"].size
-    tel["/fork"]["rate_m_s"] = np.where(np.arange(n) < n // 2, 0.0, 0.1)   # still, then moving
+    tel["/fork"]["travel_m"] = np.where(np.arange(n) < n // 2, 0.03, 0.03 + 0.1 * (np.arange(n) - n // 2) * DT)
     tel["/fork"]["force_n"] = np.zeros(n)
     tel["/bike"] = {"t_s": tel["/fork"]["t_s"], "x_m": np.zeros(n), "y_m": np.zeros(n), "lean_rad": np.zeros(n)}
     s = summarize(tel, {"travel_m": 0.12, "terrain": "flat", "fork": "linear", "seed": 0})
-    assert s["locked_fraction"] == pytest.approx((n // 2 - ev.LOCKED_MIN_S / DT) / n, abs=2 / n)
+    # still, then moving at 0.1 m/s: locked from the window on until the motion has gone BAND
+    assert s["locked_fraction"] == pytest.approx((n // 2 + (BAND / 0.1 - W) / DT) / n, abs=2 / n)
     assert s["locked_out_fraction"] == pytest.approx(800 / n)                 # the valve flag: its own figure

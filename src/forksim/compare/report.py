@@ -34,7 +34,7 @@ from forksim.compare.stats import Stat
 from forksim.compare.suite import SuiteResult
 from forksim.compare.convergence import read_summary as read_convergence
 from forksim.metrics.event_windows import EVENT_WINDOW_MAX_S
-from forksim.metrics.events import LOCKED_MIN_S, LOCKED_RATE_M_S
+from forksim.metrics.events import LOCKED_BAND_M, LOCKED_MIN_S
 from forksim.metrics.filters import PEAK_ACCEL_CFC
 from forksim.compare.verdicts import changed_between, scenario_paragraph, verdict_counts
 
@@ -356,8 +356,8 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
          f"{EVENT_WINDOW_MAX_S:g} s (shaded in the time histories). Accelerations are the vertical accelerations of "
          f"the ride's trajectory at the grip and the torso through the SAE J211-1 CFC {PEAK_ACCEL_CFC:g} filter, "
          "gravity removed; the whole-ride handlebar peak is reported only where a course has no events. Locked out "
-         "means the fork did not move: its travel rate under "
-         f"{1e3 * LOCKED_RATE_M_S:g} mm/s for the past {1e3 * LOCKED_MIN_S:g} ms, for every fork alike; the valve "
+         "means the fork did not move: its travel within "
+         f"{1e3 * LOCKED_BAND_M:g} mm over the past {1e3 * LOCKED_MIN_S:g} ms, for every fork alike; the valve "
          "flags are their own rows. docs/compare.md has the reasons.")
 
     failed = [r for r in suite.runs if r.error is not None]

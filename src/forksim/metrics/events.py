@@ -15,10 +15,11 @@ Rules (the physics behind them, `docs/compare.md`):
   non-zero only while the local deflection at the deepest terrain point exceeds the rim-strike
   clearance, forksim.bike.tire, is > 0); one event per contiguous strike, per wheel, at its start.
 - lockout / QR: the damper's logged 0/1 valve flags (`locked_out`, `qr_open`) change state.
-- locked out (the fork did not move), for every fork alike: its |travel rate| has stayed below
-  `LOCKED_RATE_M_S` for the past `LOCKED_MIN_S` (`locked_out`). This, not a valve flag, is what
-  "locked" means in the summary, the comparison and the plots; the valve flags stay their own
-  figures (a valve can be shut while the fork still moves through its bleed or blow-off).
+- locked out (the fork did not move), for every fork alike: its travel has stayed within a band
+  of `LOCKED_BAND_M` over the past `LOCKED_MIN_S` (`locked_out`): its mean rate over any part of
+  that time under `LOCKED_RATE_M_S`. This, not a valve flag, is what "locked" means in the
+  summary, the comparison and the plots; the valve flags stay their own figures (a valve can be
+  shut while the fork still moves through its bleed or blow-off).
 - diverged, end of course, interrupted: how a ride ended, stamped when it did.
 
 `EventDetector` applies the rules to rows as a ride produces them, carrying its state from one
@@ -32,6 +33,8 @@ from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
+
+from forksim.errors import ParameterError
 
 LOCKOUT = "lockout"
 QR = "qr"
@@ -64,14 +67,21 @@ AIRTIME_MIN_S = 0.02
 RIM_WHEELS = ("front", "rear")
 #: A valve flag is logged as 0 or 1; above this it is set.
 FLAG_ON = 0.5
-#: Locked out: the fork's travel rate below this, chosen: 10 mm/s. The passive forks bob at
-#: 50-100 mm/s (peak) while pedalling (docs/compare.md); the ride's numerical noise is 0.14 mm/s
-#: RMS on flat ground (docs/bike.md); a fork under 10 mm/s for LOCKED_MIN_S moves < 0.5 mm.
+#: Locked out: the fork's travel moved less than this mean rate over LOCKED_MIN_S, chosen: 10 mm/s.
+#: The open passive forks bob at 50-100 mm/s peak while pedalling (docs/compare.md); the ride's
+#: numerical noise is 0.14 mm/s RMS on flat ground (docs/bike.md). Half of it (a 0.75 mm band)
+#: no longer converges with the step: a passive fork settling after a hit creeps at a few mm/s.
 LOCKED_RATE_M_S = 0.010
-#: ... for at least this long, chosen: 50 ms. A bobbing fork's rate passes through zero at each
-#: reversal and stays under 10 mm/s for about 15 ms there (a 3 Hz bob at 80 mm/s peak); 50 ms is
-#: longer than that and shorter than a pedal stroke (0.35 s at 85 rpm).
-LOCKED_MIN_S = 0.05
+#: ... over this window, chosen: 150 ms. A bobbing fork slows, and is held by its seals, at each
+#: reversal: a sinusoidal bob of amplitude A and peak rate V = 2 pi f A spans A (1 - cos(pi f W))
+#: over a window W centred on a reversal, so it counts as locked there only if
+#: V < 2 pi f LOCKED_BAND_M / (1 - cos(pi f W)): 35 mm/s at 2.8 Hz (85 rpm, two strokes a turn),
+#: under the 50-100 mm/s an open fork bobs at (with 100 ms, 48 mm/s, the open linear fork on the
+#: seated climb read 12 % locked; with 150 ms, 1.7 %). Under half a pedal stroke (0.35 s).
+LOCKED_MIN_S = 0.150
+#: The band the travel stays within: LOCKED_RATE_M_S over LOCKED_MIN_S, 1.5 mm (the travel's
+#: range, max - min, over the window).
+LOCKED_BAND_M = LOCKED_RATE_M_S * LOCKED_MIN_S
 
 
 @dataclass(frozen=True)
@@ -137,24 +147,53 @@ def flag(values) -> np.ndarray:
     return np.asarray(values) > FLAG_ON
 
 
-def locked_out(t_s, rate_m_s) -> np.ndarray:
-    """Per sample: the fork is locked out, i.e. has not moved (|rate| < LOCKED_RATE_M_S) for the
-    past LOCKED_MIN_S, whatever its valves say.
+def locked_out(t_s, travel_m) -> np.ndarray:
+    """Per sample: the fork is locked out, i.e. has not moved: its travel's range (max - min) over
+    the past LOCKED_MIN_S (the samples from t - LOCKED_MIN_S to t) is under LOCKED_BAND_M, whatever
+    its valves say. The first LOCKED_MIN_S of the record, with no whole window behind it, is not.
 
-    Counting a still span only from LOCKED_MIN_S into it (rather than all of a span once it
-    lasts LOCKED_MIN_S) keeps the locked time continuous in the span's length: a span of 50.5 ms
-    adds 0.5 ms, not 50, so the figure does not jump when a span is a sample longer or shorter
-    (a finer step, a slightly different ride)."""
+    Why the travel's range and not the per-sample rate: the seal friction's stick-slip
+    (forksim.fork.friction) makes a held fork's rate flicker through any small threshold for a step
+    or two at a time, and how often moves with the step (a locked fork read 83.8, 82.2 and 53.3 %
+    locked at 1, 0.5 and 0.25 ms on a 0.3 m drop by |rate| < 10 mm/s for 50 ms); the travel itself
+    converges, and so does its range over a fixed time. A still span counts from LOCKED_MIN_S into
+    it, so the locked time is continuous in the span's length (a span a sample longer adds a
+    sample). t_s: increasing times (any spacing: a measured record too); travel_m: the travel."""
     t = np.asarray(t_s, dtype=float)
-    slow = np.abs(np.asarray(rate_m_s, dtype=float)) < LOCKED_RATE_M_S
-    out = np.zeros(slow.shape, dtype=bool)
-    if t.size < 2:
+    x = np.asarray(travel_m, dtype=float)
+    if x.shape != t.shape or t.ndim != 1:
+        raise ParameterError(f"locked_out: t_s and travel_m must be 1-D of one length, got {t.shape} and {x.shape}")
+    out = np.zeros(x.shape, dtype=bool)
+    tol = 1e-9                                   # a log's times are whole nanoseconds
+    full = t - t[0] >= LOCKED_MIN_S - tol if t.size else out
+    if not np.any(full):
         return out
-    edges = np.diff(np.concatenate([[0], slow.astype(np.int8), [0]]))
-    for a, b in zip(np.flatnonzero(edges > 0), np.flatnonzero(edges < 0)):
-        start = a + int(np.searchsorted(t[a:b], t[a] + LOCKED_MIN_S - 1e-12))
-        out[start:b] = True
+    i = np.flatnonzero(full)
+    start = np.searchsorted(t, t[i] - LOCKED_MIN_S - tol, side="left")
+    hi, lo = _window_extremes(x, start, i)
+    out[i] = hi - lo < LOCKED_BAND_M
     return out
+
+
+def _window_extremes(x: np.ndarray, start: np.ndarray, stop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """max and min of x[start[k] .. stop[k]] (inclusive) for every k, by a sparse table: level j
+    holds the extremes of the 2^j samples from each index, and a window is two overlapping blocks."""
+    length = stop - start + 1
+    level = np.floor(np.log2(length)).astype(int)
+    hi = np.empty(start.size)
+    lo = np.empty(start.size)
+    tmax, tmin = x, x
+    for j in range(int(level.max()) + 1):
+        if j:
+            h = 1 << (j - 1)
+            tmax = np.maximum(tmax[:-h], tmax[h:])
+            tmin = np.minimum(tmin[:-h], tmin[h:])
+        k = np.flatnonzero(level == j)
+        if k.size:
+            a, b = start[k], stop[k] - (1 << j) + 1
+            hi[k] = np.maximum(tmax[a], tmax[b])
+            lo[k] = np.minimum(tmin[a], tmin[b])
+    return hi, lo
 
 
 def airtime_spans(t_s, front_normal_n, rear_normal_n) -> list[tuple[float, float]]:

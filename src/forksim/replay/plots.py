@@ -148,24 +148,24 @@ def plot_telemetry(channels: dict, out_dir, *, topic: str | None = None, travel_
     return paths
 
 
-def locked_spans(t_s, rate_m_s) -> list[tuple[float, float]]:
+def locked_spans(t_s, travel_m) -> list[tuple[float, float]]:
     """(start, end) times of the spans in which the fork was locked out (did not move, by the one
     rule, forksim.metrics.events.locked_out)."""
     from forksim.metrics.events import locked_out
 
     t = np.asarray(t_s, dtype=np.float64)
-    m = locked_out(t, rate_m_s)
+    m = locked_out(t, travel_m)
     edges = np.diff(np.concatenate([[0], m.astype(np.int8), [0]]))
     return [(float(t[a]), float(t[b - 1])) for a, b in zip(np.flatnonzero(edges > 0), np.flatnonzero(edges < 0))]
 
 
-def _shade_locked(ax, t, v) -> None:
-    from forksim.metrics.events import LOCKED_MIN_S, LOCKED_RATE_M_S
+def _shade_locked(ax, t, travel_m) -> None:
+    from forksim.metrics.events import LOCKED_BAND_M, LOCKED_MIN_S
 
-    spans = locked_spans(t, v)
+    spans = locked_spans(t, travel_m)
     for k, (a, b) in enumerate(spans):
         ax.axvspan(a, b, color="tab:grey", alpha=0.2, lw=0,
-                   label=(f"locked out (|v| < {LOCKED_RATE_M_S * 1e3:.0f} mm/s for >= {LOCKED_MIN_S * 1e3:.0f} ms)"
+                   label=(f"locked out (moved < {LOCKED_BAND_M * 1e3:g} mm in {LOCKED_MIN_S * 1e3:.0f} ms)"
                           if k == 0 else None))
     if spans:
         ax.legend(loc="upper right", fontsize=8)
