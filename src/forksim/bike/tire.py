@@ -273,6 +273,30 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
             px += vx * wt
             py += vy * wt
             pz += vz * wt
+    if area > 0.0 and abs(a[1]) > 1e-6:
+        # The terrain's vertices (its grid points; a square edge's corner is one): on a convex
+        # corner the nearest terrain point is the vertex itself, which the fixed samples straddle
+        # (module docstring, 4), so the local deflection is also taken at every vertex under the
+        # sampled arc, where the ridge line z = z[i] at x = x_i crosses the wheel plane.
+        umax = u[u.shape[0] - 1]
+        i_lo = max(0, int((c[0] - R) / dx))
+        i_hi = min(z.shape[0] - 1, int((c[0] + R) / dx) + 1)
+        for i in range(i_lo, i_hi + 1):
+            vx = i * dx - c[0]
+            vz = z[i] - c[2]
+            vy = -(a[0] * vx + a[2] * vz) / a[1]
+            uu = vx * fx + vy * fy + vz * fz
+            ww = vx * dxv + vy * dyv + vz * dzv
+            if ww <= 0.0 or abs(uu) > umax:
+                continue
+            r = math.sqrt(vx * vx + vy * vy + vz * vz)
+            dl = R - r
+            if dl > dmax:
+                dmax = dl
+                ir = 1.0 / max(r, 1e-9)
+                rx = -vx * ir
+                ry = -vy * ir
+                rz = -vz * ir
     for k in range(N_OUT):
         out[k] = 0.0
     if area <= 0.0:
