@@ -103,3 +103,28 @@ def test_pure_rolling_has_no_slip_force():
 def test_bad_parameters_are_refused():
     with pytest.raises(Exception, match="radius_m"):
         tr.TireParams(radius_m=-1.0)
+
+
+@pytest.mark.parametrize("lean_deg", [0.0, 20.0])
+def test_rim_strike_reads_a_square_edge_corner_exactly_wherever_the_samples_fall(lean_deg):
+    # The hub held at a fixed distance d from a 10 cm edge's corner while it moves 20 mm (five
+    # sample spacings there): the local deflection is R - d exactly and the rim force constant and
+    # aimed from the corner at the hub. From the fixed samples alone it read 47.6-50.0 mm (the
+    # samples straddle the corner) and the rim force sawed 2.6-5.0 kN every 0.6 ms at 6 m/s.
+    # Leaned, the corner is the ridge line z = h at x = corner, where it crosses the wheel plane.
+    dx, h, x_corner, d = 0.005, 0.10, 1.5, 0.32
+    x = np.arange(0.0, 3.0, dx)
+    z = np.where(x >= x_corner - 1e-9, h, 0.0)
+    lean = math.radians(lean_deg)
+    axle = np.array([0.0, math.cos(lean), math.sin(lean)])
+    up = np.array([0.0, -math.sin(lean), math.cos(lean)])      # in the wheel plane, normal to x
+    corner = np.array([x_corner, 0.0, h])
+    got = []
+    for cx in np.arange(1.32, 1.34, 0.0002):
+        # the hub in the plane through the corner normal to the axle, d from the corner
+        c = corner + (cx - x_corner) * np.array([1.0, 0.0, 0.0]) + math.sqrt(d * d - (x_corner - cx) ** 2) * up
+        out, _ = _force(z, dx, c, axle=axle)
+        got.append((out[tr.OUT_DLOCAL], out[tr.OUT_RIM]))
+    got = np.array(got)
+    np.testing.assert_allclose(got[:, 0], R - d, atol=1e-9)
+    np.testing.assert_allclose(got[:, 1], P.rim_stiffness_n_m * (R - d - P.rim_deflection_m), rtol=1e-6)

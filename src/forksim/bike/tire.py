@@ -25,9 +25,16 @@ direction and velocities, computed from the terrain profile every step:
 4. Normal force N = k_v delta_eff + c_v d(delta)/dt, >= 0: the casing's. k_v is set by the
    inflation pressure (`TireParams`: k_v = k_carcass + p dA/d(delta)).
    Rim strike: the rim reaches the terrain through the casing where the LOCAL deflection at
-   the deepest terrain point, delta_local = max_j (R - |p_j - c|) (on a square edge, its
-   corner), exceeds the rim-strike clearance; then a stiff force k_rim (delta_local - clearance)
-   pushes the hub straight away from that point (through the hub: no moment). The area-
+   the deepest terrain point, delta_local = R - (the least distance from the centre to the
+   terrain), exceeds the rim-strike clearance; then a stiff force k_rim (delta_local -
+   clearance) pushes the hub straight away from that point (through the hub: no moment). The
+   deepest point is taken over the samples and over the terrain's grid points under the arc
+   (where each one's ridge line, the course being laterally uniform, crosses the wheel plane):
+   on a smooth face the samples find it to second order, but a convex corner (a square edge's)
+   is a grid point, which the fixed samples straddle: from them alone delta_local read up to
+   sin(theta) x 3.8 mm short (2.6 mm on the 10 cm edge), a sawtooth that repeats every sample
+   spacing the wheel rolls (0.6 ms at 6 m/s) and swung the rim force by half
+   (tests/bike/test_tire_model.py). The area-
    equivalent deflection of step 2 is the casing's load; on a 10 cm edge the local deflection
    is 2-3 times larger, which is how an edge pinches a tyre that a flat landing would not.
 5. Tangential force: slip velocity of the contact point in the ground
