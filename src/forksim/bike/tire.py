@@ -25,9 +25,16 @@ direction and velocities, computed from the terrain profile every step:
 4. Normal force N = k_v delta_eff + c_v d(delta)/dt, >= 0: the casing's. k_v is set by the
    inflation pressure (`TireParams`: k_v = k_carcass + p dA/d(delta)).
    Rim strike: the rim reaches the terrain through the casing where the LOCAL deflection at
-   the deepest terrain point, delta_local = max_j (R - |p_j - c|) (on a square edge, its
-   corner), exceeds the rim-strike clearance; then a stiff force k_rim (delta_local - clearance)
-   pushes the hub straight away from that point (through the hub: no moment). The area-
+   the deepest terrain point, delta_local = R - (the least distance from the centre to the
+   terrain), exceeds the rim-strike clearance; then a stiff force k_rim (delta_local -
+   clearance) pushes the hub straight away from that point (through the hub: no moment). The
+   deepest point is taken over the samples and over the terrain's grid points under the arc
+   (where each one's ridge line, the course being laterally uniform, crosses the wheel plane):
+   on a smooth face the samples find it to second order, but a convex corner (a square edge's)
+   is a grid point, which the fixed samples straddle: from them alone delta_local read up to
+   sin(theta) x 3.8 mm short (2.6 mm on the 10 cm edge), a sawtooth that repeats every sample
+   spacing the wheel rolls (0.6 ms at 6 m/s) and swung the rim force by half
+   (tests/bike/test_tire_model.py). The area-
    equivalent deflection of step 2 is the casing's load; on a 10 cm edge the local deflection
    is 2-3 times larger, which is how an edge pinches a tyre that a flat landing would not.
 5. Tangential force: slip velocity of the contact point in the ground
@@ -273,6 +280,30 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
             px += vx * wt
             py += vy * wt
             pz += vz * wt
+    if area > 0.0 and abs(a[1]) > 1e-6:
+        # The terrain's vertices (its grid points; a square edge's corner is one): on a convex
+        # corner the nearest terrain point is the vertex itself, which the fixed samples straddle
+        # (module docstring, 4), so the local deflection is also taken at every vertex under the
+        # sampled arc, where the ridge line z = z[i] at x = x_i crosses the wheel plane.
+        umax = u[u.shape[0] - 1]
+        i_lo = max(0, int((c[0] - R) / dx))
+        i_hi = min(z.shape[0] - 1, int((c[0] + R) / dx) + 1)
+        for i in range(i_lo, i_hi + 1):
+            vx = i * dx - c[0]
+            vz = z[i] - c[2]
+            vy = -(a[0] * vx + a[2] * vz) / a[1]
+            uu = vx * fx + vy * fy + vz * fz
+            ww = vx * dxv + vy * dyv + vz * dzv
+            if ww <= 0.0 or abs(uu) > umax:
+                continue
+            r = math.sqrt(vx * vx + vy * vy + vz * vz)
+            dl = R - r
+            if dl > dmax:
+                dmax = dl
+                ir = 1.0 / max(r, 1e-9)
+                rx = -vx * ir
+                ry = -vy * ir
+                rz = -vz * ir
     for k in range(N_OUT):
         out[k] = 0.0
     if area <= 0.0:
