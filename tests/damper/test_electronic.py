@@ -22,21 +22,76 @@ def _ride(damper, accel, dt, rate):
     return np.array(open_), np.array(force)
 
 
+def _tau(p):
+    return 1.0 / (2.0 * np.pi * p.sensor_cutoff_hz)
+
+
+@pytest.mark.parametrize("dt", [1e-3, 2.5e-4])
+def test_the_accelerometer_filter_is_the_first_order_step_response_at_any_step(dt):
+    # The input arrives at a step start and is held: the output at each later sense is
+    # a (1 - exp(-(t - t_in) / tau)) exactly, the continuous filter's, whatever the step.
+    d = ElectronicDamper()
+    tau = _tau(d.params)
+    t = np.arange(int(round(0.02 / dt))) * dt
+    t_in = 0.005
+    y = []
+    for tk in t:
+        d.sense(Sensors(t_s=float(tk), axle_accel_m_s2=80.0 if tk >= t_in - 1e-12 else 0.0))
+        d.advance(dt, 0.03, 0.0)
+        y.append(d.sensor_accel_m_s2)
+        assert dict(zip(d.state_names, d.state()))["sensor_accel_m_s2"] == y[-1]
+    expected = np.where(t > t_in, 80.0 * (1.0 - np.exp(-(t - t_in) / tau)), 0.0)
+    np.testing.assert_allclose(y, expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("dt", [1e-3, 2.5e-4])
+def test_a_sinusoid_through_the_filter_has_the_gain_and_phase_of_one_pole(dt):
+    # Steady state of a 30 Hz sinusoid read at each step start and held over the step: the exact
+    # discrete transfer (1 - e) z^-1 / (1 - e z^-1), e = exp(-dt / tau), z = exp(i w dt), and within
+    # the hold's half-step delay of the continuous pole 1 / (1 + i w tau).
+    d = ElectronicDamper()
+    tau, f = _tau(d.params), 30.0
+    w = 2 * np.pi * f
+    t = np.arange(int(round(0.5 / dt))) * dt
+    y = np.empty(t.size)
+    for k, tk in enumerate(t):
+        d.sense(Sensors(t_s=float(tk), axle_accel_m_s2=float(np.sin(w * tk))))
+        d.advance(dt, 0.03, 0.0)
+        y[k] = d.sensor_accel_m_s2
+    m = t > 0.2                                                 # 60 tau: transient gone
+    basis = np.c_[np.sin(w * t[m]), np.cos(w * t[m])]
+    (c_s, c_c), *_ = np.linalg.lstsq(basis, y[m], rcond=None)
+    h = c_s + 1j * c_c                                          # y = Im(h exp(i w t))
+    e, z = np.exp(-dt / tau), np.exp(1j * w * dt)
+    discrete = (1 - e) / z / (1 - e / z)
+    continuous = 1.0 / (1.0 + 1j * w * tau)
+    assert abs(h - discrete) < 1e-9
+    assert abs(h) == pytest.approx(abs(continuous), rel=(w * dt) ** 2)
+    assert np.angle(h) - np.angle(continuous) == pytest.approx(-w * dt / 2, abs=(w * dt) ** 2)
+
+
 @pytest.mark.parametrize("latency_s, dt", [(0.003, 1e-3), (0.025, 1e-3), (0.003, 2.5e-4), (0.0, 1e-3)])
-def test_it_opens_exactly_its_latency_after_the_sample_that_crossed_the_threshold(latency_s, dt):
+def test_it_opens_exactly_its_latency_after_the_sample_that_sees_the_filtered_crossing(latency_s, dt):
     d = ElectronicDamper(ElectronicParams(latency_s=latency_s))
     assert isinstance(d, SensingDamper)
+    p = d.params
     n = int(round(0.1 / dt))
     t = np.arange(n) * dt
-    t_cross = 0.0201                       # between samples: the 1 kHz controller sees it at 21 ms
-    accel = np.where(t >= t_cross, 200.0, 0.0)
+    t_cross, a = 0.0201, 200.0             # the raw acceleration steps to 200 m/s^2 between samples
+    accel = np.where(t >= t_cross, a, 0.0)
     is_open, _ = _ride(d, accel, dt, np.zeros(n))
     t_open = t[np.argmax(is_open)]         # start of the first step that runs open
-    t_sample = np.ceil(t_cross / 1e-3 - 1e-9) * 1e-3
+    # the ride holds the step's reading from the first step start at or after the crossing; the
+    # filter's output crosses the threshold tau ln(a / (a - threshold)) later; the 1 kHz
+    # controller sees it at its next sample
+    t_in = np.ceil(t_cross / dt - 1e-9) * dt
+    t_filtered = t_in + _tau(p) * np.log(a / (a - p.threshold_m_s2))
+    t_sample = np.ceil(t_filtered / p.sample_period_s - 1e-9) * p.sample_period_s
     assert t_open == pytest.approx(t_sample + latency_s, abs=1e-9)
     assert not is_open[t < t_sample + latency_s - 1e-9].any()
-    # from the crossing itself: never sooner than the latency, never later than latency + one sample
-    assert latency_s <= t_open - t_cross + 1e-9 <= latency_s + 1e-3 + 1e-9
+    # from the filtered signal's crossing: never sooner than the latency, never later than
+    # latency + one sample
+    assert latency_s <= t_open - t_filtered + 1e-9 <= latency_s + p.sample_period_s + 1e-9
 
 
 def test_it_stays_open_for_its_hold_time_after_the_last_trigger_then_relocks():
@@ -44,12 +99,19 @@ def test_it_stays_open_for_its_hold_time_after_the_last_trigger_then_relocks():
     d = ElectronicDamper(p)
     dt, n = 1e-3, 800
     t = np.arange(n) * dt
-    accel = np.where((np.abs(t - 0.1) < 0.5e-3) | (np.abs(t - 0.25) < 0.5e-3), -80.0, 3.0)  # two bumps
+    bump = ((t >= 0.1) & (t < 0.11)) | ((t >= 0.25) & (t < 0.26))
+    accel = np.where(bump, -80.0, 3.0)                     # two 10 ms bumps on a rough floor
     is_open, _ = _ride(d, accel, dt, np.zeros(n))
+    # what the controller reads at each sense: the held input through exp(-dt / tau)
+    e, y = np.exp(-dt / _tau(p)), np.zeros(n)
+    for k in range(1, n):
+        y[k] = accel[k - 1] + (y[k - 1] - accel[k - 1]) * e
+    triggers = t[np.abs(y) >= p.threshold_m_s2]
+    assert triggers[0] > 0.1 and triggers[-1] > 0.26       # the filter lags the raw bumps
     opened = t[is_open]
-    assert opened[0] == pytest.approx(0.1 + p.latency_s)
-    assert opened[-1] == pytest.approx(0.25 + p.latency_s + p.open_hold_s - dt)   # the second bump extends it
-    assert np.all(np.diff(opened) == pytest.approx(dt))                            # one open span
+    assert opened[0] == pytest.approx(triggers[0] + p.latency_s)
+    assert opened[-1] == pytest.approx(triggers[-1] + p.latency_s + p.open_hold_s - dt)   # the second bump extends it
+    assert np.all(np.diff(opened) == pytest.approx(dt))                                    # one open span
 
 
 def test_locked_it_is_the_lockout_and_open_it_is_the_two_stage_curve():
@@ -66,8 +128,9 @@ def test_locked_it_is_the_lockout_and_open_it_is_the_two_stage_curve():
     np.testing.assert_allclose(f, ref, rtol=0, atol=1e-9)
     e2, two = ElectronicDamper(ElectronicParams(latency_s=0.0)), TwoStageDamper()
     is_open, f2 = _ride(e2, np.full(rate.size, 100.0), dt, rate)
-    assert is_open.all()
-    for v, fv in zip(rate, f2):
+    k = int(np.argmax(is_open))                                # once the filtered reading crosses
+    assert 0 < k <= 3 and is_open[k:].all()
+    for v, fv in zip(rate[k:], f2[k:]):
         two.advance(dt, 0.03, v)
         assert fv == pytest.approx(two.force_n(), abs=1e-9)
     assert e2.rate_sensitivity_n_s_m() == pytest.approx(two.rate_sensitivity_n_s_m())
@@ -79,9 +142,10 @@ def test_relocking_starts_the_oil_column_from_the_force_the_fork_had(rate):
 
     d = ElectronicDamper(ElectronicParams(latency_s=0.0, open_hold_s=0.01))
     dt, n = 1e-3, 40
-    accel = np.r_[100.0, np.zeros(n - 1)]
+    accel = np.r_[np.full(5, 100.0), np.zeros(n - 5)]
     is_open, f = _ride(d, accel, dt, np.full(n, rate))
-    k = int(np.argmin(is_open[1:])) + 1                     # first locked step after the open span
+    k0 = int(np.argmax(is_open))                            # the open span's first step
+    k = k0 + int(np.argmin(is_open[k0:]))                   # the first locked step after it
     assert is_open[k - 1] and not is_open[k]
     assert f[k] == pytest.approx(lockout_step(d.params.locked, f[k - 1], rate, dt)[0], rel=1e-12)
 
@@ -95,13 +159,19 @@ def test_never_sensed_it_stays_locked_and_says_so():
     assert st["locked_out"] == 1.0 and st["sensor_samples"] == 0.0
 
 
-def test_on_the_dyno_the_ram_start_opens_it_and_slow_sinusoids_leave_it_locked():
+def test_on_the_dyno_a_fast_ram_start_opens_it_and_slow_strokes_leave_it_locked():
     curve = dyno.run_dyno(make_damper("electronic"), "electronic", velocities_m_s=(0.1, 1.0, 5.0),
                           sine_velocities_m_s=(0.025, 3.0))
     two = dyno.run_dyno(TwoStageDamper(), "two-stage", velocities_m_s=(0.1, 1.0, 5.0), sine_velocities_m_s=(3.0,))
-    for p, q in zip(curve.points, two.points):   # the velocity step at each stroke's start trips the sensor
+    lock = dyno.run_dyno(LockoutDamper(), "lockout", velocities_m_s=(0.1,), sine_velocities_m_s=())
+    # The stroke's start is a velocity step, an impulse of v to the accelerometer: through the
+    # filter it peaks near v / tau (31 m/s^2 at 0.1 m/s, 27 at the dyno's 1 ms step), so 1 and
+    # 5 m/s trip it (the two-stage curve) and 0.1 m/s stays on the locked circuit.
+    for p, q in zip(curve.points[1:], two.points[1:]):
         assert p.compression_force_n == pytest.approx(q.compression_force_n, rel=0.02)
         assert p.rebound_force_n == pytest.approx(q.rebound_force_n, rel=0.02)
+    assert curve.points[0].compression_force_n == pytest.approx(lock.points[0].compression_force_n, rel=0.02)
+    assert curve.points[0].compression_force_n > 5 * two.points[0].compression_force_n
     slow, fast = curve.sine_points
     # 0.025 m/s on 5 mm: 0.125 m/s^2 peak, far below the threshold: the lockout holds (blow-off region)
     assert slow.compression_force_n > 10 * two.points[0].compression_force_n / 4

@@ -58,15 +58,19 @@ def test_on_the_stand_a_locked_columns_force_applied_is_the_force_logged():
     assert mismatch <= 0.01 * peak, (mismatch, peak)
 
 
-def test_the_electronic_predicts_the_circuit_its_next_step_runs_in():
-    from forksim.damper.electronic import ElectronicDamper
+@pytest.mark.parametrize("latency_s", [0.003, 0.0])
+def test_the_electronic_predicts_the_circuit_its_next_step_runs_in(latency_s):
+    from forksim.damper.electronic import ElectronicDamper, ElectronicParams
     from forksim.damper.protocol import Sensors
 
-    d = ElectronicDamper()
+    d = ElectronicDamper(ElectronicParams(latency_s=latency_s))
     d.reset(0.03)
     dt, v = 1e-3, 0.4
     t = 0.0
-    for n in range(12):                        # a trigger at t = 1 ms opens the circuit 3 ms later
+    # a 200 m/s^2 reading at t = 1 ms, held for a step: the filtered reading crosses the threshold
+    # by the 2 ms sample, which opens the circuit the latency later (at zero latency, the step
+    # that sample starts: the predictor knows the filter's output there from its held input)
+    for n in range(12):
         d.sense(Sensors(t_s=t, axle_accel_m_s2=200.0 if n == 1 else 0.0))
         d.advance(dt, 0.03, v)
         t = (n + 1) * dt

@@ -17,9 +17,19 @@ circuits of forksim's passive dampers:
 So with its default circuits `electronic` is `lockout` on smooth ground and `two-stage` on
 rough ground, and the comparison shows what the switching alone buys.
 
-The switch (damper protocol v2, `sense`): every `sample_period_s` the controller reads
-`Sensors.axle_accel_m_s2` (the lower's acceleration along the slide axis, gravity
-removed); a sample with |a| >= `threshold_m_s2` is a trigger. The circuit is open from
+The accelerometer: `Sensors.axle_accel_m_s2` (the lower's acceleration along the slide axis,
+gravity removed) is the model's per-step acceleration, which the ride's integrator holds over
+each step (its velocity moves by a dt); the controller reads it through the accelerometer's
+output filter, a first-order low-pass at `sensor_cutoff_hz` (an MEMS part of the kind band-
+limits its output with one RC pole before the sample: `ElectronicParams`). The filter is
+integrated exactly for the input held over each step, y(t + h) = u + (y(t) - u) exp(-h / tau),
+tau = 1 / (2 pi f_c), whatever the step h, so what the controller reads converges with the ride's
+step; a per-sample IIR would move its corner with the step, and the raw per-step acceleration
+carries one-step spikes whose size depends on the step. The filter's state is the damper's
+(`reset` clears it): it advances in `sense`, by the time since the last `sense`.
+
+The switch (damper protocol v2, `sense`): every `sample_period_s` the controller reads the
+filtered acceleration; a sample with |a| >= `threshold_m_s2` is a trigger. The circuit is open from
 `latency_s` after a trigger until `open_hold_s` after that, otherwise locked. Circuits
 change at step boundaries: a step runs open when its start is at or after
 trigger + latency, so the circuit follows a trigger exactly `latency_s` later when the
@@ -52,6 +62,16 @@ class ElectronicParams:
     # with fc = 10 cycle/m x v), so a seated climb stays locked (30 m/s^2 is 7.5 standard
     # deviations); a 5 cm square edge at 3 m/s lifts the axle 50 mm within ~30 ms (~100 m/s^2).
     threshold_m_s2: float = 30.0
+    # The accelerometer's output filter: one pole (an RC low-pass), as MEMS accelerometers of the
+    # kind band-limit their analog output for anti-aliasing (Analog Devices ADXL316 data sheet
+    # Rev. C, "Setting the bandwidth using CX, CY, and CZ": f_-3dB = 1 / (2 pi 32 kOhm C); its
+    # Table 4 lists 50 Hz for C = 0.10 uF). Cut-off chosen: 50 Hz, the top of the 0-50 Hz band in
+    # which measured off-road bicycle loading lies (docs/compare.md, "Why CFC 60"), so the bumps
+    # that must trigger pass (a 5 cm edge at 3 m/s lifts the axle within ~30 ms: gain 0.95 at
+    # 17 Hz), and a tenth of the 1 kHz sample's 500 Hz Nyquist (gain 0.10 there, 0.24 at 200 Hz):
+    # a one-step spike of the model's acceleration is not a bump. It adds tau ln(a / (a - threshold))
+    # to the latency after a step of a (tau = 3.18 ms: 0.52 ms at 200 m/s^2, 2.2 ms at 60 m/s^2).
+    sensor_cutoff_hz: float = 50.0
     latency_s: float = 0.003         # Fox's claimed response, "just 3 milliseconds" (Bike Magazine 2018)
     sample_period_s: float = 0.001   # Live Valve reads its sensors "1,000 times per second" (ibid.)
     # chosen: 0.5 s, long enough to keep the fork open for the rear wheel's hit after the front's
@@ -63,7 +83,8 @@ class ElectronicParams:
 
     def __post_init__(self) -> None:
         who = "ElectronicParams"
-        for name, lo in (("threshold_m_s2", 0.0), ("sample_period_s", 0.0), ("open_hold_s", 0.0)):
+        for name, lo in (("threshold_m_s2", 0.0), ("sensor_cutoff_hz", 0.0), ("sample_period_s", 0.0),
+                         ("open_hold_s", 0.0)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not v > lo:
                 raise ParameterError(f"{who}.{name} must be a finite number > {lo:g}, got {v!r}")
@@ -94,7 +115,8 @@ class ElectronicParams:
         return cls(**top, locked=LockoutParams(**sub["locked"]), open=TwoStageParams(**sub["open"]))
 
 
-STATE_NAMES = ("force_n", "rate_m_s", "locked_out", "blowoff_open", "axle_accel_m_s2", "sensor_samples")
+STATE_NAMES = ("force_n", "rate_m_s", "locked_out", "blowoff_open", "axle_accel_m_s2", "sensor_accel_m_s2",
+               "sensor_samples")
 
 
 class ElectronicDamper:
@@ -118,9 +140,10 @@ class ElectronicDamper:
         p = self.params
         t = float(sensors.t_s)
         eps = 1e-9 * max(1.0, abs(t))
-        if self._next_sample_s is None or t >= self._next_sample_s - eps:
-            a = float(sensors.axle_accel_m_s2)
-            self._accel = a
+        self._filter_to(t)
+        self._accel = float(sensors.axle_accel_m_s2)      # held over the step this sense starts
+        if self._sample_due(t):
+            a = self._filtered
             self._samples += 1
             if abs(a) >= p.threshold_m_s2:
                 self._pending.append(t)
@@ -138,6 +161,30 @@ class ElectronicDamper:
             self._locked = True          # the oil column takes the force the fork had
             self._lock_force = self._force
 
+    def _filtered_at(self, t: float) -> float:
+        """The accelerometer filter's output at t, its input held at the last reading since the
+        last sense (the exact solution of tau y' = u - y for a constant u); the state is left as is."""
+        if self._filtered_s is None:
+            return self._filtered
+        h = t - self._filtered_s
+        if h < 0.0:
+            raise ParameterError(f"ElectronicDamper.sense: time went back from {self._filtered_s!r} s to "
+                                 f"{t!r} s without a reset")
+        tau = 1.0 / (2.0 * math.pi * self.params.sensor_cutoff_hz)
+        return self._accel + (self._filtered - self._accel) * math.exp(-h / tau)
+
+    def _filter_to(self, t: float) -> None:
+        self._filtered = self._filtered_at(t)
+        self._filtered_s = t
+
+    def _sample_due(self, t: float) -> bool:
+        return self._next_sample_s is None or t >= self._next_sample_s - 1e-9 * max(1.0, abs(t))
+
+    @property
+    def sensor_accel_m_s2(self) -> float:
+        """What the controller reads: the accelerometer's filtered output at the last sense."""
+        return self._filtered
+
     def _open_at(self, t: float, trigger_s: float | None) -> bool:
         """The switch's rule: open from `latency_s` after the trigger in effect until `open_hold_s` later."""
         p = self.params
@@ -145,13 +192,16 @@ class ElectronicDamper:
         return trigger_s is not None and t < trigger_s + p.latency_s + p.open_hold_s - eps
 
     def _circuit_at(self, t: float) -> bool:
-        """Whether the step starting at t runs open, from the triggers already sampled (what `sense`
-        at t will decide; a sample taken at t itself acts `latency_s` later, so only a zero latency
-        can change it)."""
+        """Whether the step starting at t runs open: what `sense` at t will decide, from the triggers
+        already sampled and the sample due at t (the filter's output there is known now: its input is
+        held until then; it acts `latency_s` later, so only a zero latency lets it change this step)."""
         p = self.params
         eps = 1e-9 * max(1.0, abs(t))
+        triggers = list(self._pending)
+        if self._sample_due(t) and abs(self._filtered_at(t)) >= p.threshold_m_s2:
+            triggers.append(t)
         trigger = self._effective_trigger_s
-        for s in self._pending:
+        for s in triggers:
             if s + p.latency_s > t + eps:
                 break
             trigger = s
@@ -168,7 +218,9 @@ class ElectronicDamper:
         self._rate = 0.0
         self._sens = 0.0
         self._opening = float(lockout_flow(self.params.locked, 0.0)[2])
-        self._accel = 0.0
+        self._accel = 0.0                # the last raw reading (the filter's input, held)
+        self._filtered = 0.0             # the filter's output: at rest, as the lower is
+        self._filtered_s: float | None = None
         self._samples = 0
         self._next_sample_s: float | None = None
         self._effective_trigger_s: float | None = None
@@ -204,4 +256,4 @@ class ElectronicDamper:
 
     def state(self) -> np.ndarray:
         return np.array([self._force, self._rate, 1.0 if self._locked else 0.0, self._opening, self._accel,
-                         float(self._samples)])
+                         self._filtered, float(self._samples)])
