@@ -6,7 +6,7 @@ import pytest
 from forksim.damper.electronic import ElectronicDamper, ElectronicParams
 from forksim.damper.passive import LockoutDamper, TwoStageDamper
 from forksim.damper.protocol import SensingDamper, Sensors
-from forksim.errors import ParameterError
+from forksim.errors import InputError, ParameterError
 from forksim.fork import dyno
 from forksim.fork.registry import make_damper
 
@@ -190,3 +190,17 @@ def test_params_from_a_flat_table_and_bad_values_refused():
         ElectronicParams(latency_s=-0.001)
     with pytest.raises(ParameterError, match="threshold_m_s2 must be a finite number > 0"):
         ElectronicParams(threshold_m_s2=0.0)
+    with pytest.raises(ParameterError, match="sensor_cutoff_hz must be a finite number > 0, got nan"):
+        ElectronicParams(sensor_cutoff_hz=float("nan"))
+
+
+def test_sensing_back_in_time_without_a_reset_is_refused_and_a_reset_clears_the_filter():
+    d = ElectronicDamper()
+    d.sense(Sensors(t_s=0.0, axle_accel_m_s2=100.0))
+    d.sense(Sensors(t_s=0.002, axle_accel_m_s2=100.0))
+    assert d.sensor_accel_m_s2 > 0.0
+    with pytest.raises(InputError, match="time went back from 0.002 s to 0.001 s without a reset"):
+        d.sense(Sensors(t_s=0.001, axle_accel_m_s2=0.0))
+    d.reset(0.03)
+    d.sense(Sensors(t_s=0.0, axle_accel_m_s2=0.0))
+    assert d.sensor_accel_m_s2 == 0.0 and dict(zip(d.state_names, d.state()))["sensor_accel_m_s2"] == 0.0

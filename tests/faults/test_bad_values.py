@@ -155,7 +155,7 @@ PASSIVE_VALUES = [
     ("linear", "damping_n_s_m", -1200.0), ("linear", "damping_n_s_m", NAN), ("linear", "damping_n_s_m", "1200"),
     ("linear", "damping", 1200.0), ("linear", "damping_n_s_m", {"x": 1}), ("linear", "damping_n_s_m", [1200.0]),
     ("two-stage", "compression_knee_m_s", -0.1), ("lockout", "blowoff_force_n", 0.0), ("electronic", "threshold_m_s2", -1.0),
-    ("electronic", "latency_s", INF),
+    ("electronic", "latency_s", INF), ("electronic", "sensor_cutoff_hz", 0.0),
 ]
 
 

@@ -49,7 +49,7 @@ import numpy as np
 
 from forksim.damper.passive import LockoutParams, TwoStageParams, lockout_flow, lockout_step, two_stage_step
 from forksim.damper.protocol import Sensors
-from forksim.errors import ParameterError
+from forksim.errors import InputError, ParameterError
 
 
 @dataclass(frozen=True)
@@ -168,7 +168,7 @@ class ElectronicDamper:
             return self._filtered
         h = t - self._filtered_s
         if h < 0.0:
-            raise ParameterError(f"ElectronicDamper.sense: time went back from {self._filtered_s!r} s to "
+            raise InputError(f"ElectronicDamper.sense: time went back from {self._filtered_s!r} s to "
                                  f"{t!r} s without a reset")
         tau = 1.0 / (2.0 * math.pi * self.params.sensor_cutoff_hz)
         return self._accel + (self._filtered - self._accel) * math.exp(-h / tau)
