@@ -29,12 +29,22 @@ def ride(tmp_path_factory):
 
 
 def test_logged_telemetry_equals_the_rides(ride):
+    """Every channel bit for bit; /energy as the log's windows of the ride's rows (what --verify
+    compares), whose works add up to the ride's per-step works."""
     path, result = ride
     log = forksim.log.read(path)
     assert set(log.channels) == set(result.telemetry)
-    for topic, channel in result.telemetry.items():
+    expected = replay.as_logged(log, result.telemetry)
+    for topic, channel in expected.items():
         for field, arr in channel.items():
             assert_array_equal(log.channels[topic][field], arr, err_msg=f"{topic}.{field}")
+    energy, per_step = log.channels["/energy"], result.telemetry["/energy"]
+    steps = int(log.channel_metadata["/energy"][forksim.log.format.WINDOW_KEY])
+    assert steps > 1 and energy["t_s"].size == -(-per_step["t_s"].size // steps)
+    assert_array_equal(energy["kinetic_j"], per_step["kinetic_j"][::steps])
+    for name in json.loads(log.channel_metadata["/energy"][forksim.log.format.SUMS_KEY]):
+        np.testing.assert_allclose(energy[name].sum(), per_step[name].sum(), rtol=1e-12,
+                                   atol=1e-12 * np.abs(per_step[name]).sum(), err_msg=name)
 
 
 def test_replay_summary_equals_the_rides(ride, capsys):

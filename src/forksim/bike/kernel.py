@@ -80,9 +80,12 @@ ACCEL_FIELDS = ("torso_ax_m_s2", "torso_ay_m_s2", "torso_az_m_s2", "hand_ax_m_s2
 #: tyre_spring_j: the tyres' casings and rims) and the work each force did over the step, in the
 #: integrator's own terms (force as applied times the step's end velocity times dt), written a step
 #: later like the accelerations.
-ENERGY_FIELDS = ("kinetic_j", "potential_j", "elastic_j", "tyre_spring_j", "kinetic_change_j", "integrator_j",
-                 "rider_j", "brake_j", "aero_j", "tyre_j", "tyre_damping_j", "rolling_j", "fork_j", "fork_stop_j",
-                 "rider_damping_j", "bearing_j", "spring_j", "bias_j", "limit_j", "applied_j", "split_residual_j")
+ENERGY_STATE_FIELDS = ("kinetic_j", "potential_j", "elastic_j", "tyre_spring_j")
+#: ... and the works over the step: the log sums these over windows of steps (forksim.bike.telemetry).
+ENERGY_WORK_FIELDS = ("kinetic_change_j", "integrator_j", "rider_j", "brake_j", "aero_j", "tyre_j", "tyre_damping_j",
+                      "rolling_j", "fork_j", "fork_stop_j", "rider_damping_j", "bearing_j", "spring_j", "bias_j",
+                      "limit_j", "applied_j", "split_residual_j")
+ENERGY_FIELDS = ENERGY_STATE_FIELDS + ENERGY_WORK_FIELDS
 KERNEL_FIELDS = TIRE_FIELDS + BIKE_FIELDS + RIDER_FIELDS + ACCEL_FIELDS + ENERGY_FIELDS
 K = named_indices("KernelColumn", KERNEL_FIELDS)
 K_TIRE = K.front_normal_n

@@ -19,7 +19,7 @@ import numpy as np
 
 from forksim.bike import kernel as kn
 from forksim.bike import logscene
-from forksim.bike.telemetry import FORK_FIELDS, make_telemetry
+from forksim.bike.telemetry import ENERGY_WINDOW_STEPS, FORK_FIELDS, energy_windows, make_telemetry
 from forksim.errors import SimulationDiverged
 from forksim.log import format as fmt
 from forksim.metrics import events as ev
@@ -97,8 +97,12 @@ class LogPump:
         self._detector = ev.EventDetector(ride.config.travel_m)
         self.h = {}
         for topic, fields in (("/tire", kn.TIRE_FIELDS), ("/bike", kn.BIKE_FIELDS), ("/rider", kn.RIDER_FIELDS),
-                              ("/rider_accel", kn.ACCEL_FIELDS), ("/energy", kn.ENERGY_FIELDS)):
+                              ("/rider_accel", kn.ACCEL_FIELDS)):
             self.h[topic] = writer.add_channel(topic, tuple(fields), sample_rate_hz=SAMPLE_RATES_HZ.get(topic))
+        # /energy as windows: each window's works summed, its state at its start (telemetry.energy_windows)
+        self.h["/energy"] = writer.add_channel("/energy", kn.ENERGY_FIELDS, sample_rate_hz=SAMPLE_RATES_HZ["/energy"],
+                                               window_steps=ENERGY_WINDOW_STEPS,
+                                               summed_fields=kn.ENERGY_WORK_FIELDS)
         self.h_fork = writer.add_channel("/fork", FORK_FIELDS, sample_rate_hz=SAMPLE_RATES_HZ["/fork"])
         flags = tuple(f for f in self._detector.valve_flags if f in state_names)
         self.h_dmp = writer.add_channel("/damper", tuple(state_names), sample_rate_hz=SAMPLE_RATES_HZ["/damper"],
@@ -136,14 +140,16 @@ class LogPump:
         # the held-back row is settled when a ride stops early. /fork and /damper are stamped at
         # the step's end (t = (n+1) dt), so their last row belongs to the next second's chunk; the
         # accelerations of step n are known only after step n + 1 (a finished ride computes the
-        # last one, kernel.finish).
-        self._channels = {self.h["/tire"]: (self.b_tire, self.tk, 0, True),
-                          self.h["/bike"]: (self.b_bike, self.tk, 0, True),
-                          self.h["/rider"]: (self.b_rider, self.tk, 0, True),
-                          self.h_fork: (self.fork_t, self.tf, 1, True),
-                          self.h_dmp: (self.dmp_t, self.tf, 1, True),
-                          self.h["/rider_accel"]: (self.b_acc, self.tk, 1, False),
-                          self.h["/energy"]: (self.b_energy, self.tk, 1, False)}
+        # last one, kernel.finish). Last, the steps per logged row: /energy's windows are written
+        # once complete (a finished ride's last one however many steps it has; a ride stopped
+        # early leaves its incomplete last window out, as it leaves out its unsettled rows).
+        self._channels = {self.h["/tire"]: (self.b_tire, self.tk, 0, True, 1),
+                          self.h["/bike"]: (self.b_bike, self.tk, 0, True, 1),
+                          self.h["/rider"]: (self.b_rider, self.tk, 0, True, 1),
+                          self.h_fork: (self.fork_t, self.tf, 1, True, 1),
+                          self.h_dmp: (self.dmp_t, self.tf, 1, True, 1),
+                          self.h["/rider_accel"]: (self.b_acc, self.tk, 1, False, 1),
+                          self.h["/energy"]: (self.b_energy, self.tk, 1, False, ENERGY_WINDOW_STEPS)}
         self._done = dict.fromkeys(self._channels, 0)
 
     def pump(self, n: int, poses: bool = True, final: bool = False, settled_only: bool = False) -> None:
@@ -156,11 +162,16 @@ class LogPump:
 
     def _pump(self, n: int, poses: bool, final: bool, settled_only: bool) -> None:
         w = self.w
-        for h, (block, times, lag, settled) in self._channels.items():
+        for h, (block, times, lag, settled, window) in self._channels.items():
             held = 0 if final and (settled or not settled_only) else lag
             lo, hi = self._done[h], max(n - held, 0)
+            if window > 1 and held:          # whole windows only, until every row is settled
+                hi = lo + (hi - lo) // window * window
             if hi > lo:
-                w.write_block(h, times[lo:hi], block[lo:hi])
+                if window > 1:
+                    w.write_block(h, *energy_windows(times[lo:hi], block[lo:hi], lo, window))
+                else:
+                    w.write_block(h, times[lo:hi], block[lo:hi])
                 self._done[h] = hi
         k = int(self._n_poses[0])
         if poses and k:

@@ -35,3 +35,35 @@ def make_telemetry(kt, fork_t, dmp_t, state_names, t_kernel_ns, t_fork_ns, n):
     out["/fork"] = columns(fork_t, FORK_FIELDS, 0, tf)
     out["/damper"] = columns(dmp_t, state_names, 0, tf)
     return out
+
+
+#: Steps per row of the logged /energy channel (a 10 ms window at the default 1 ms step). The
+#: budget needs only the works summed over a window and the state at its ends, so the log holds
+#: each window's works summed and its state at the window's start: a tenth of the bytes of the
+#: per-step rows (~0.2 us a step of logging, benchmarks/bench_ride.py), the same budget.
+ENERGY_WINDOW_STEPS = 10
+
+
+def energy_windows(t_ns: np.ndarray, rows: np.ndarray, first: int = 0,
+                   steps: int = ENERGY_WINDOW_STEPS) -> tuple[np.ndarray, np.ndarray]:
+    """The /energy channel as the log holds it: (t_ns, rows) of one row per window of `steps`
+    steps, from per-step rows (n, len(ENERGY_FIELDS)) whose first row is step `first` (a multiple
+    of `steps`). Each window's row is stamped with its first step's time and holds the state
+    (ENERGY_STATE_FIELDS) at its start and the works (ENERGY_WORK_FIELDS) summed over its steps,
+    in step order; a last window of fewer steps sums those it has. Used by the log and by
+    `replay --verify` (forksim.replay.logged), so the two agree to the bit."""
+    if first % steps:
+        raise ValueError(f"energy_windows: first step {first} is not a multiple of {steps}")
+    n = rows.shape[0]
+    starts = np.arange(0, n, steps)
+    out = np.empty((starts.size, rows.shape[1]))
+    ns = len(kn.ENERGY_STATE_FIELDS)
+    out[:, :ns] = rows[starts, :ns]
+    works = rows[:, ns:]
+    acc = works[starts].copy()
+    for k in range(1, steps):            # sequential sums, the same order however the rows are cut
+        idx = starts + k
+        ok = idx < n
+        acc[ok] += works[idx[ok]]
+    out[:, ns:] = acc
+    return np.asarray(t_ns)[starts], out

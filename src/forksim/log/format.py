@@ -52,6 +52,11 @@ SOURCE_KEY = "forksim.source_topic"
 RATE_KEY = "forksim.sample_rate_hz"
 #: On a sample channel: JSON list of fields whose every change is copied too (valve flags).
 CHANGES_KEY = "forksim.change_fields"
+#: On a block channel whose samples are windows of steps: how many steps each sample covers
+#: (absent: one); each sample is stamped with its window's first step.
+WINDOW_KEY = "forksim.window_steps"
+#: ... JSON list of its fields summed over the window (the others are the value at its start).
+SUMS_KEY = "forksim.summed_fields"
 
 # -- attachments --------------------------------------------------------------------------
 MODEL_ATTACHMENT = "model.mjb"

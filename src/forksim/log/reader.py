@@ -55,6 +55,8 @@ class RideLog:
     poses: Poses | None = None
     attachments: dict[str, bytes] = field(default_factory=dict)
     completion: fmt.Completion | None = None
+    #: Each block channel's metadata (forksim.log.format's keys: fields, window_steps, ...).
+    channel_metadata: dict[str, dict[str, str]] = field(default_factory=dict)
 
     def config(self) -> dict | None:
         """The ride configuration (RideConfig.to_dict()) from metadata record 'ride_config', or None."""
@@ -226,6 +228,8 @@ def read(path) -> RideLog:
             attachments = _read_attachments(f, summary, path)
             check_section_crcs(path)   # after the attachments' own CRCs (their error says more), before
             # any schema from the summary is built: a damaged one fails inside protobuf (TypeError)
+            channel_metadata = {c.topic: dict(c.metadata) for c in summary.channels.values()
+                                if c.metadata.get(fmt.LAYOUT_KEY) == "block"}
             wanted = sorted({c.topic for c in summary.channels.values()
                              if c.metadata.get(fmt.LAYOUT_KEY) == "block"
                              or c.topic in (fmt.EVENTS_TOPIC, fmt.TF_TOPIC)})
@@ -265,4 +269,4 @@ def read(path) -> RideLog:
     marker = metadata.get(fmt.COMPLETION_RECORD)
     completion = None if marker is None else fmt.Completion.from_record(marker, path)
     return RideLog(path=path, metadata=metadata, channels=channels, events=events, poses=poses,
-                   attachments=attachments, completion=completion)
+                   attachments=attachments, completion=completion, channel_metadata=channel_metadata)

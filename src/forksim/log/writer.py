@@ -246,11 +246,14 @@ class RideLogWriter:
             self._fail(RuntimeError(self._reports.messages[0]))
 
     def add_channel(self, topic: str, field_names: Sequence[str], *, sample_rate_hz: float | None = None,
-                    change_fields: Sequence[str] = (), schema_stem: str | None = None) -> int:
+                    change_fields: Sequence[str] = (), schema_stem: str | None = None, window_steps: int = 1,
+                    summed_fields: Sequence[str] = ()) -> int:
         """Register a telemetry channel: `topic` (Block messages, every sample) and `topic/samples`
         (one message per sample at sample_rate_hz, plus every sample where a change_fields value
         changes: valve flags that toggle for milliseconds). schema_stem names the message types
-        (default: from the topic). Returns the handle for write_block()."""
+        (default: from the topic). window_steps > 1: each sample the caller writes covers that many
+        steps, `summed_fields` summed over them (recorded in the channel metadata, for readers).
+        Returns the handle for write_block()."""
         self._check_open()
         if not isinstance(topic, str) or not topic:
             raise LogError(f"channel topic must be a non-empty string, got {topic!r}")
@@ -264,8 +267,16 @@ class RideLogWriter:
         unknown = sorted(set(change_fields) - set(names))
         if unknown:
             raise LogError(f"channel '{topic}': change_fields {unknown} are not among its fields")
+        if isinstance(window_steps, bool) or not isinstance(window_steps, (int, np.integer)) or window_steps < 1:
+            raise LogError(f"channel '{topic}': window_steps must be an integer >= 1, got {window_steps!r}")
+        unknown = sorted(set(summed_fields) - set(names))
+        if unknown:
+            raise LogError(f"channel '{topic}': summed_fields {unknown} are not among its fields")
         fields_json = json.dumps(list(names))
         block_meta = {fmt.LAYOUT_KEY: "block", fmt.FIELDS_KEY: fields_json}
+        if window_steps > 1:
+            block_meta[fmt.WINDOW_KEY] = str(int(window_steps))
+            block_meta[fmt.SUMS_KEY] = json.dumps(list(summed_fields))
         sample_meta = {fmt.LAYOUT_KEY: "sample", fmt.FIELDS_KEY: fields_json, fmt.SOURCE_KEY: topic,
                        fmt.RATE_KEY: repr(1e9 / period_ns), fmt.CHANGES_KEY: json.dumps(list(change_fields))}
         block = self._output(topic, block_type.name, block_type.data, block_meta)

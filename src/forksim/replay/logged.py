@@ -212,6 +212,27 @@ def version_changes(log: RideLog, metadata: dict) -> str:
                      for k in sorted(logged) if logged[k] != now.get(k))
 
 
+def as_logged(log: RideLog, channels: dict) -> dict:
+    """A ride's telemetry as `log` holds it: /energy in the log's windows of steps when the log's
+    channel says so (forksim.bike.telemetry.energy_windows, what the ride's log pump writes)."""
+    meta = log.channel_metadata.get("/energy", {})
+    steps = int(meta.get(fmt.WINDOW_KEY, "1"))
+    if steps <= 1 or "/energy" not in channels:
+        return channels
+    from forksim.bike import kernel as kn
+    from forksim.bike.telemetry import energy_windows
+
+    en = channels["/energy"]
+    if json.loads(meta.get(fmt.SUMS_KEY, "[]")) != list(kn.ENERGY_WORK_FIELDS) or \
+            any(f not in en for f in kn.ENERGY_FIELDS):
+        return channels          # another layout: compare reports how the channels differ
+    rows = np.column_stack([np.asarray(en[f], dtype=np.float64) for f in kn.ENERGY_FIELDS])
+    t_ns, windows = energy_windows(_time_ns(en), rows, 0, steps)
+    out = {f: windows[:, i] for i, f in enumerate(kn.ENERGY_FIELDS)}
+    out["t_ns"], out["t_s"] = t_ns, t_ns * 1e-9
+    return {**channels, "/energy": out}
+
+
 def verify(log: RideLog, *, progress: bool = True) -> list[ChannelCheck]:
     """Re-simulate the ride from the specs in the log and compare: the physics records, each
     telemetry channel (over the log's prefix when the ride did not run as configured), and how
@@ -232,7 +253,7 @@ def verify(log: RideLog, *, progress: bool = True) -> list[ChannelCheck]:
     checks = _spec_checks(log, metadata)
     changed = version_changes(log, metadata) if metadata else ""
     checks.append(ChannelCheck("[versions]", True, f"logged with {changed}" if changed else "same as logged"))
-    checks += compare(log.channels, channels, prefix=not whole)
+    checks += compare(log.channels, as_logged(log, channels), prefix=not whole)
     if log.completion is not None and log.completion.outcome in (fmt.FINISHED, fmt.DIVERGED):
         same = (ended.outcome == log.completion.outcome and
                 (ended.outcome != fmt.DIVERGED or (math.isclose(ended.t_end_s, log.completion.t_end_s, abs_tol=1e-9)
