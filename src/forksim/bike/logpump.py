@@ -31,13 +31,15 @@ POSE_BODIES = ("frame", "steer", "fork_lowers", "front_wheel", "rear_wheel", "ri
 #: pass (one simulated second at the default step: one Block message per channel, one chunk).
 BLOCK_STEPS = 1000
 #: Base rates of the viewer copies `<topic>/samples` (the Block messages keep every sample), chosen
-#: for what a Foxglove plot of each must show within the logging budget (each copy costs ~2.5 us):
-#: fork travel and shaft velocity 100 Hz (a square edge's 10-30 ms velocity peak gets 1-3 points;
-#: its exact shape is in the blocks); damper 50 Hz plus every sample where a valve flag changes
-#: (the writer copies those), so a 2 ms quick-release opening shows as its two transitions; rider
-#: accelerations 50 Hz (the body's response, ISO 2631's weighting peaks at 4-8 Hz); tyres, bike and
-#: rider inputs 5 Hz (slow traces beside the others).
-SAMPLE_RATES_HZ = {"/fork": 100.0, "/damper": 50.0, "/rider_accel": 50.0, "/tire": 5.0, "/bike": 5.0,
+#: for what a Foxglove plot of each must show within the logging budget (each copy costs ~2.5 us;
+#: halved from 100/50/50 Hz in 0.2 to meet it, benchmarks/bench_ride.py): fork travel and shaft
+#: velocity 50 Hz (the ride's 2-5 Hz fork motion gets 10-25 points a cycle; a square edge's
+#: 10-30 ms velocity peak 0-1, its exact shape is in the blocks); damper 25 Hz plus every sample
+#: where a valve flag changes (the writer copies those), so a 2 ms quick-release opening still
+#: shows as its two transitions; rider accelerations 25 Hz (3 points a cycle at 8 Hz, the top of
+#: ISO 2631's weighting peak); tyres, bike, rider inputs and the energy windows 5 Hz (slow traces
+#: beside the others).
+SAMPLE_RATES_HZ = {"/fork": 50.0, "/damper": 25.0, "/rider_accel": 25.0, "/tire": 5.0, "/bike": 5.0,
                    "/rider": 5.0, "/energy": 5.0}
 
 

@@ -91,6 +91,8 @@ def severity(kind: str) -> str:
 def _hysteresis_entries(near: np.ndarray, away: np.ndarray, state: int) -> tuple[np.ndarray, int]:
     """Indices where a two-threshold state machine enters `near` (re-armed by `away`), starting in
     `state` (1 = at the end, 0 = armed), and the state after the last sample."""
+    if not near.any():         # the common block: nothing to enter, re-armed if away anywhere
+        return np.empty(0, dtype=np.intp), 0 if away.any() else state
     s = np.where(near, 1, np.where(away, 0, -1))
     idx = np.where(s >= 0, np.arange(s.size), -1)
     np.maximum.accumulate(idx, out=idx)
@@ -218,6 +220,8 @@ class EventDetector:
                 continue
             s = flag(damper[name])
             prev = self._flags[name]
+            if prev is not None and (s.all() if prev else not s.any()):
+                continue               # no change in this block
             seq = s if prev is None else np.concatenate([[prev], s])
             t = td if prev is None else np.concatenate([[np.nan], td])
             for i in np.flatnonzero(np.diff(seq.astype(np.int8))) + 1:
@@ -229,6 +233,8 @@ class EventDetector:
             if rim is None or tt.size == 0:
                 continue
             on = np.asarray(rim, float) > 0.0
+            if not self._rim[wheel] and not on.any():
+                continue               # no strike in this block
             for i in np.flatnonzero(np.diff(on.astype(np.int8), prepend=np.int8(self._rim[wheel])) == 1):
                 new.append(Event(float(tt[i]), RIM_STRIKE, f"{wheel} rim struck the terrain"))
             self._rim[wheel] = bool(on[-1])
@@ -252,6 +258,8 @@ class EventDetector:
         elif self._t_last is not None:
             self._dt = float(t[0] - self._t_last)
         self._t_last = float(t[-1])
+        if self._air_t0 is None and not air.any():
+            return out                 # no flight open or begun in this block
         edges = np.diff(np.concatenate([[int(self._air_t0 is not None)], air.astype(np.int8)]))
         ups, downs = list(np.flatnonzero(edges > 0)), list(np.flatnonzero(edges < 0))
         if self._air_t0 is not None:          # a flight open since an earlier block
