@@ -54,16 +54,22 @@ def energy_windows(t_ns: np.ndarray, rows: np.ndarray, first: int = 0,
     `replay --verify` (forksim.replay.logged), so the two agree to the bit."""
     if first % steps:
         raise ValueError(f"energy_windows: first step {first} is not a multiple of {steps}")
-    n = rows.shape[0]
+    n, k = rows.shape
     starts = np.arange(0, n, steps)
-    out = np.empty((starts.size, rows.shape[1]))
+    out = np.empty((starts.size, k))
     ns = len(kn.ENERGY_STATE_FIELDS)
     out[:, :ns] = rows[starts, :ns]
-    works = rows[:, ns:]
-    acc = works[starts].copy()
-    for k in range(1, steps):            # sequential sums, the same order however the rows are cut
-        idx = starts + k
-        ok = idx < n
-        acc[ok] += works[idx[ok]]
-    out[:, ns:] = acc
+    whole = n // steps
+    # works of the whole windows as (window, step, field): summed step by step, in step order
+    works = np.ascontiguousarray(rows[:whole * steps, ns:]).reshape(whole, steps, k - ns)
+    acc = works[:, 0].copy()
+    for j in range(1, steps):
+        acc += works[:, j]
+    out[:whole, ns:] = acc
+    if whole < starts.size:              # a last window of fewer steps: the same order
+        tail = rows[whole * steps:, ns:]
+        last = tail[0].copy()
+        for j in range(1, tail.shape[0]):
+            last += tail[j]
+        out[whole, ns:] = last
     return np.asarray(t_ns)[starts], out
