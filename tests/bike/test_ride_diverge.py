@@ -48,7 +48,9 @@ def test_a_full_log_round_trips_the_summary(tmp_path):
     res = run_ride(cfg, log_path=path, progress=False)
     log = flog.read(str(path))
     tel = {t: log.channels[t] for t in res.telemetry}
-    for topic, fields in res.telemetry.items():
+    from forksim.replay.logged import as_logged   # /energy as the log's windows of the ride's rows
+
+    for topic, fields in as_logged(log, res.telemetry).items():
         for f, arr in fields.items():
             np.testing.assert_allclose(tel[topic][f], arr, rtol=0, atol=1e-9, err_msg=f"{topic}/{f}")
     # the summary is the log's, plus how the ride ended (the log's completion marker)
