@@ -2,26 +2,40 @@
 
 The coupling law. With the joint's travel x_n and rate v_n at the start of step n,
 
-    F_n = damper.force_n() + spring.force_n(x_n) + F_b(x_n)
-    S   = damper.rate_sensitivity_n_s_m()          (dF/dv of the damper's last step)
+    F_n = spring.force_n(x_n) + F_b(x_n)
     K   = spring.stiffness_n_m(x_n) (clipped at 0) + K_b(x_n) + K_d
     K_d = damper.position_stiffness_n_m()          (optional: the rigid fork's lock; else 0)
     D_f = friction.friction_damping(v_n)           (seal friction's secant, forksim.fork.friction)
-    model.dof_damping[dof] = D_n = base + S + K dt + D_f  (MuJoCo integrates joint damping implicitly)
-    data.qfrc_applied[dof] = -F_n + S v_n
+    the damper's force over the step, linearised about the end rate u_hat:
+      with the optional predictor (the auto-tuning damper's):
+        u_hat = 2 v_n - v_{n-1}                    (the start rate extrapolated by the last step's change)
+        F_hat, S_hat = damper.predict(dt, x_n + u_hat dt, u_hat)   (its step there, not taken)
+      without it, or where it declines (None):
+        u_hat = v_n,  F_hat = damper.force_n(),  S_hat = damper.rate_sensitivity_n_s_m()
+    model.dof_damping[dof] = D_n = base + S_hat + K dt + D_f  (MuJoCo integrates joint damping implicitly)
+    data.qfrc_applied[dof] = -(F_n + F_hat) + S_hat u_hat
 
 so the net generalized force MuJoCo applies over the step is
-`-(F_n + S (v_{n+1} - v_n) + K dt v_{n+1} + D_f v_{n+1})`: the first-order prediction of
-`-F_{n+1}`, with the damper's, the spring's and the bottom-out bumper's (F_b, K_b:
-forksim.fork.bumper) force linearised about the state and evaluated at the step's END rate,
-plus the seal friction `D_f v_{n+1}`, implicit too (a stuck fork holds, a sliding one feels its
-Coulomb level, forksim.fork.friction). That is a backward-Euler
-(linearly implicit) step of the fork forces, stable for any stiffness: the
-update factor of a stiff spring-damper `k, c` on mass `m` becomes
+`-(F_hat + S_hat (v_{n+1} - u_hat) + F_n + K dt v_{n+1} + D_f v_{n+1})`: the first-order
+prediction of `-F_{n+1}`, with the damper's, the spring's and the bottom-out bumper's (F_b, K_b:
+forksim.fork.bumper) force linearised and evaluated at the step's END rate, plus the seal
+friction `D_f v_{n+1}`, implicit too (a stuck fork holds, a sliding one feels its Coulomb level,
+forksim.fork.friction). That is a backward-Euler (linearly implicit) step of the fork forces,
+stable for any stiffness: the update factor of a stiff spring-damper `k, c` on mass `m` becomes
 `1 / (1 + (c + k dt) dt / m)` in place of the explicit one whose modulus exceeds 1 when
 `dt > ~2 / omega`. After the step the damper is advanced exactly once, at the step's end
 rate over the step, ending at the step's end travel (clipped to the joint's range: MuJoCo's
 limit is soft), as the Damper protocol says. `base` is any damping the MJCF gives the joint.
+
+Why the predictor. A damper with internal states (an oil column, valves) changes its force even
+at a constant rate: a locked column stiffens by beta A^2 / V per metre, a valve opens or shuts
+within a step. Linearised about its last step (u_hat = v_n) the applied force leaves that change
+out and lags the damper's own end-of-step force, the one the /fork row logs (by 4-11 % at the
+peaks of the auto-tuning forks in the comparison's climb, sprint and square edge). Linearised
+about its own step at the extrapolated end rate, the two agree within 0.1 % there
+(tests/compare/test_energy_audits.py; on the test stand, tests/fork/test_coupling_predictor.py).
+For a memoryless damper (F(v)) both give the same force; the predictor costs one more damper
+step per physics step.
 The joint's limit (MuJoCo's) is the hard stop behind the bumper; its force (`qfrc_constraint`
 on the dof) is logged on its own and counted in the axial force.
 
@@ -44,7 +58,8 @@ Two call orders, the same law:
   steps and of the ride), and the next `step` then only sets the force.
 - Whole step (the test stand, forksim.fork.rig): `before_step()`, `mujoco.mj_step`,
   `after_step(dt)`; after_step writes the next step's D (it depends only on the damper's
-  last advance and the end travel), so mj_step's passive force already uses it.
+  last advance, the end travel and rate, and the step's start rate), so mj_step's passive
+  force already uses it.
 
 Two modes, one object. The Python mode calls the spring and the damper through their
 Python members: any spring, any damper (a user's plugin, the passive dampers). Version-2
@@ -55,7 +70,8 @@ coupling was made. For the auto-tuning damper on a built-in spring (exact types)
 coupling also has a compiled mode, `compiled()`: the same arithmetic in compiled functions
 (`fork_step`) that the ride's compiled kernel calls, on the same arrays; the
 spring laws are forksim.fork.springs' own compiled ones, the damper step the damper's own
-(`advance_buffer`, what AutoTuningDamper.advance calls). tests/fork/test_coupling_modes.py
+(`advance_buffer`, what AutoTuningDamper.advance calls; its prediction `predict_buffer`, what
+AutoTuningDamper.predict calls). tests/fork/test_coupling_modes.py
 checks the two modes array for array.
 """
 
@@ -69,7 +85,7 @@ from numba import types
 from numba.experimental import structref
 
 from forksim.damper.auto import N_LOGGED, AutoTuningDamper, state_into
-from forksim.damper.integrate import BUF_FORCE, BUF_SENS, advance_buffer
+from forksim.damper.integrate import BUF_FORCE, BUF_SENS, BUF_SIZE, advance_buffer, predict_buffer
 from forksim.damper.model import N_STATES
 from forksim.damper.protocol import Damper, SensingDamper, Sensors
 from forksim.errors import DamperError, ForksimError, ParameterError, SimulationDiverged
@@ -95,8 +111,9 @@ PARAM = named_indices("ForkParam", ("base_damping_n_s_m", "timestep_s", "range_l
                                     "friction_coulomb_n", "friction_breakout_n", "friction_breakout_m_s",
                                     "bumper_engage_m", "bumper_linear_n_m", "bumper_cubic_n_m3"))
 #: The coupling's own state, shared by both modes (the compiled mode's `fstate`): the seal
-#: friction's damping of the step being taken (its force is that times the step's end rate).
-FSTATE = named_indices("ForkState", ("friction_damping_n_s_m",))
+#: friction's damping of the step being taken (its force is that times the step's end rate), and
+#: the joint's rate at that step's start (the next step's predictor extrapolates from it).
+FSTATE = named_indices("ForkState", ("friction_damping_n_s_m", "rate_prev_m_s"))
 #: Status of a compiled fork step (0 = fine); `ForkCoupling.error` says it in words.
 OK, SPRING_BAD, TRAVEL_BAD, NOT_CONVERGED = 0, 1, 2, 3
 
@@ -128,6 +145,7 @@ class CompiledFork(structref.StructRefProxy):
     fstate  FSTATE layout: the coupling's own state (shared with its Python mode)
     law     the spring's packed constants (forksim.fork.springs.LAW)
     buf, P, tab  the auto-tuning damper's live state and packed parameters (compiled_parts)
+    trial   (integrate.BUF_SIZE,) scratch: the damper's predicted step (predict_buffer)
     advanced     (1,) int64: how many steps the damper has been advanced through (the
             coupling's own counter, shared with its Python mode)
 
@@ -135,16 +153,17 @@ class CompiledFork(structref.StructRefProxy):
     compiled for this type serves both modes."""
 
 
-FIELDS_COMPILED_FORK = ("params", "law", "buf", "P", "tab", "advanced", "fstate")
+FIELDS_COMPILED_FORK = ("params", "law", "buf", "P", "tab", "advanced", "fstate", "trial")
 structref.define_proxy(CompiledFork, CompiledForkType, FIELDS_COMPILED_FORK)
 _F1 = types.Array(types.float64, 1, "C")
 COMPILED_FORK = CompiledForkType([("params", _F1), ("law", _F1), ("buf", _F1), ("P", _F1),
                                   ("tab", types.Array(types.float64, 3, "C")),
-                                  ("advanced", types.Array(types.int64, 1, "C")), ("fstate", _F1)])
+                                  ("advanced", types.Array(types.int64, 1, "C")), ("fstate", _F1),
+                                  ("trial", _F1)])
 
 
 @njit
-def _new_compiled_fork(params, law, buf, P, tab, advanced, fstate):
+def _new_compiled_fork(params, law, buf, P, tab, advanced, fstate, trial):
     f = structref.new(COMPILED_FORK)
     f.params = params
     f.law = law
@@ -153,6 +172,7 @@ def _new_compiled_fork(params, law, buf, P, tab, advanced, fstate):
     f.tab = tab
     f.advanced = advanced
     f.fstate = fstate
+    f.trial = trial
     return f
 
 
@@ -160,7 +180,29 @@ def inactive_compiled_fork() -> CompiledFork:
     """A CompiledFork with fast = 0: kernels compiled for the type skip the fork (Python mode,
     or a native MuJoCo fork)."""
     return _new_compiled_fork(np.zeros(len(PARAM)), np.zeros(1), np.zeros(N_STATES + 2), np.zeros(1),
-                              np.zeros((1, 1, 1)), np.zeros(1, dtype=np.int64), np.zeros(len(FSTATE)))
+                              np.zeros((1, 1, 1)), np.zeros(1, dtype=np.int64), np.zeros(len(FSTATE)), np.zeros(1))
+
+
+@njit(inline="always")
+def predicted_rate(v, v_prev):
+    """u_hat, the step's end rate the damper's force is linearised about: the step's start rate v
+    extrapolated by the last step's change (v_prev: the last step's start rate). Both modes."""
+    return 2.0 * v - v_prev
+
+
+@njit(inline="always")
+def _prediction(fork, x, v):
+    """The damper's (F_hat, S_hat, u_hat) for the step starting at (x, v) (module docstring): its
+    predicted step at u_hat, or its last step's force and sensitivity at u_hat = v where the
+    prediction is refused (travel outside the damper's stroke, a step that does not converge)."""
+    p = fork.params
+    dt = p[PARAM.timestep_s]
+    u = predicted_rate(v, fork.fstate[FSTATE.rate_prev_m_s])
+    xh = min(max(x + u * dt, p[PARAM.range_lo_m]), p[PARAM.range_hi_m])
+    if (p[PARAM.stroke_lo_m] <= xh <= p[PARAM.stroke_hi_m] and math.isfinite(u)
+            and predict_buffer(fork.buf, fork.trial, dt, xh, u, int(p[PARAM.substeps]), fork.P, fork.tab)):
+        return fork.trial[BUF_FORCE], fork.trial[BUF_SENS], u
+    return fork.buf[BUF_FORCE], fork.buf[BUF_SENS], v
 
 
 @njit
@@ -175,15 +217,16 @@ def set_force(fork, x, v, dof_damping, qfrc, compensate):
         return fs, 0.0, False
     fb, kb = bumper_law(x, p[PARAM.bumper_engage_m], p[PARAM.bumper_linear_n_m], p[PARAM.bumper_cubic_n_m3])
     df = friction_damping(v, p[PARAM.friction_coulomb_n], p[PARAM.friction_breakout_n], p[PARAM.friction_breakout_m_s])
-    s = fork.buf[BUF_SENS]
+    fd, s, u = _prediction(fork, x, v)
     dt = p[PARAM.timestep_s]
     d_new = p[PARAM.base_damping_n_s_m] + s + max(k, 0.0) * dt + kb * dt + df
-    f = -(fs + fb + fork.buf[BUF_FORCE]) + s * v
+    f = -(fs + fb + fd) + s * u
     if compensate:
         f = f + (dof_damping[dof] - d_new) * v
     dof_damping[dof] = d_new
     qfrc[dof] = f
     fork.fstate[FSTATE.friction_damping_n_s_m] = df
+    fork.fstate[FSTATE.rate_prev_m_s] = v
     return fs, fb, True
 
 
@@ -246,6 +289,7 @@ def compile_fast_mode() -> None:
     (forksim.bike.ride.load_kernels)."""
     f1, f2, f3 = (types.Array(types.float64, k, "C") for k in (1, 2, 3))
     advance_buffer.compile((f1, types.float64, types.float64, types.float64, types.int64, f1, f3))
+    predict_buffer.compile((f1, f1, types.float64, types.float64, types.float64, types.int64, f1, f3))
     state_into.compile((f1, f1, f3, f1))
     spring_law.compile((f1, types.float64))
     f8 = types.float64
@@ -335,9 +379,15 @@ class ForkCoupling:
         #: The damper's optional position stiffness (forksim.damper.protocol), 0 without it.
         self._damper_stiffness = getattr(damper, "position_stiffness_n_m", None)
         self._damper_k = 0.0
+        #: The damper's optional predictor (forksim.damper.protocol), None without it.
+        self._predict = getattr(damper, "predict", None)
+        if self._predict is not None and self._damper_stiffness is not None:
+            raise ParameterError(f"damper {self.damper_name} has both predict() and position_stiffness_n_m(): "
+                                 f"a predicted step already moves the travel, so the stiffness would count twice")
         self._qfrc_constraint = data.qfrc_constraint
         self._advanced = np.zeros(1, dtype=np.int64)  # steps finished (shared with the compiled mode)
         self._fstate = np.zeros(len(FSTATE))           # the coupling's state (shared with the compiled mode)
+        self._fstate[FSTATE.rate_prev_m_s] = self.rate_m_s
         self._compiled = None
 
     # --- the ride's split step ---------------------------------------------------------------
@@ -346,6 +396,7 @@ class ForkCoupling:
         self._advanced[0] = 0
         self._call("reset", self.damper.reset, self._damper_travel(), time_s=0.0)
         self._update_forces(0.0)
+        self._fstate[FSTATE.rate_prev_m_s] = self.rate_m_s     # no last step: predict at the rate now
         self._set_force(self.travel_m, self.rate_m_s, compensate=False)
 
     def step(self, n: int, row: np.ndarray | None) -> None:
@@ -397,8 +448,8 @@ class ForkCoupling:
         self._spring_force, k = self._spring_at(x, t)
         self._bumper_force, kb = bumper_law(x, *self._bp)
         df = friction_damping(v, *self._fr)
-        self._damping[self.dof] = (self._base_damping + self._sens + (max(k, 0.0) + kb + self._damper_k) * self._dt
-                                   + df)
+        s = self._prediction(x, v, t)[1]      # what before_step's law will predict (nothing is committed here)
+        self._damping[self.dof] = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * self._dt + df
 
     # --- the law, in Python ------------------------------------------------------------------
     def _set_force(self, x: float, v: float, *, compensate: bool, time_s: float = 0.0) -> float:
@@ -406,18 +457,36 @@ class ForkCoupling:
         fs, k = self._spring_at(x, time_s)
         fb, kb = bumper_law(x, *self._bp)
         df = friction_damping(v, *self._fr)
-        s = self._sens
+        fd, s, u = self._prediction(x, v, time_s)
         dt = self._dt
         d_new = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * dt + df
-        f = -(fs + fb + self._damper_force) + s * v
+        f = -(fs + fb + fd) + s * u
         if compensate:
             f = f + (float(self._damping[self.dof]) - d_new) * v
         self._damping[self.dof] = d_new
         self._qfrc[self.dof] = f
         self._fstate[FSTATE.friction_damping_n_s_m] = df
+        self._fstate[FSTATE.rate_prev_m_s] = v
         self._spring_force = fs
         self._bumper_force = fb
         return fs
+
+    def _prediction(self, x: float, v: float, time_s: float) -> tuple[float, float, float]:
+        """_prediction's choice through the damper's Python members: (F_hat, S_hat, u_hat) for the
+        step starting at (x, v) (module docstring)."""
+        if self._predict is None:
+            return self._damper_force, self._sens, v
+        u = float(predicted_rate(v, float(self._fstate[FSTATE.rate_prev_m_s])))
+        got = self._call("predict", self._predict, self._dt, self._damper_travel(x + u * self._dt), u, time_s=time_s)
+        if got is None:
+            return self._damper_force, self._sens, v
+        try:
+            fd, s = got
+        except (TypeError, ValueError):
+            raise DamperError(self.damper_name, time_s, f"predict() must return (force, sensitivity) or None, "
+                              f"got {got!r}") from None
+        fd, s = self._checked(fd, s, time_s, "predict()'s force", "predict()'s rate sensitivity")
+        return fd, s, u
 
     def _step_forces(self, v_end: float) -> None:
         """The friction and the hard stop's forces over the step that just ended at rate v_end (the
@@ -447,19 +516,7 @@ class ForkCoupling:
     def _update_forces(self, time_s: float) -> None:
         fd = self._call("force_n", self.damper.force_n, time_s=time_s)
         s = self._call("rate_sensitivity_n_s_m", self.damper.rate_sensitivity_n_s_m, time_s=time_s)
-        try:
-            fd, s = float(fd), float(s)
-        except (TypeError, ValueError):
-            raise DamperError(self.damper_name, time_s, f"force_n() and rate_sensitivity_n_s_m() must return "
-                              f"numbers, got {fd!r} and {s!r}") from None
-        if not math.isfinite(fd) or abs(fd) > MAX_DAMPER_FORCE_N:
-            raise SimulationDiverged(time_s, f"{self.damper_name}: force_n() is {fd!r} N"
-                                     + ("" if not math.isfinite(fd) else f", beyond any fork's ({MAX_DAMPER_FORCE_N:g} N)"),
-                                     component="damper")
-        if not (s >= 0.0 and math.isfinite(s)):
-            raise SimulationDiverged(time_s, f"{self.damper_name}: rate_sensitivity_n_s_m() is {s!r} "
-                                     f"(must be finite and >= 0)", component="damper")
-        self._damper_force, self._sens = fd, s
+        self._damper_force, self._sens = self._checked(fd, s, time_s)
         if self._damper_stiffness is not None:
             kd = self._call("position_stiffness_n_m", self._damper_stiffness, time_s=time_s)
             try:
@@ -470,6 +527,24 @@ class ForkCoupling:
                 raise DamperError(self.damper_name, time_s, f"position_stiffness_n_m() must return a finite "
                                   f"number >= 0, got {kd!r}")
             self._damper_k = kd
+
+    def _checked(self, fd, s, time_s: float, force_name: str = "force_n()",
+                 sens_name: str = "rate_sensitivity_n_s_m()") -> tuple[float, float]:
+        """A damper's force and rate sensitivity as floats: numbers, the force finite, the sensitivity
+        finite and >= 0, or the error naming the damper, the member that gave them and the time."""
+        try:
+            fd, s = float(fd), float(s)
+        except (TypeError, ValueError):
+            raise DamperError(self.damper_name, time_s, f"{force_name} and {sens_name} must return numbers, got "
+                              f"{fd!r} and {s!r}") from None
+        if not math.isfinite(fd) or abs(fd) > MAX_DAMPER_FORCE_N:
+            raise SimulationDiverged(time_s, f"{self.damper_name}: {force_name} is {fd!r} N"
+                                     + ("" if not math.isfinite(fd) else f", beyond any fork's ({MAX_DAMPER_FORCE_N:g} N)"),
+                                     component="damper")
+        if not (s >= 0.0 and math.isfinite(s)):
+            raise SimulationDiverged(time_s, f"{self.damper_name}: {sens_name} is {s!r} (must be finite and >= 0)",
+                                     component="damper")
+        return fd, s
 
     def _write_row(self, x: float, v: float, fs: float, row: np.ndarray | None, time_s: float) -> None:
         if row is None:
@@ -547,7 +622,7 @@ class ForkCoupling:
              params[PARAM.friction_breakout_m_s]) = self._fr
             params[PARAM.bumper_engage_m], params[PARAM.bumper_linear_n_m], params[PARAM.bumper_cubic_n_m3] = self._bp
             self._compiled = _new_compiled_fork(params, np.array(self.spring.compiled_law()), buf, P, tab,
-                                                self._advanced, self._fstate)
+                                                self._advanced, self._fstate, np.zeros(BUF_SIZE))
         return self._compiled
 
     def error(self, status: int, n: int) -> SimulationDiverged:
