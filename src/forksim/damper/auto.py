@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from forksim.damper.integrate import BUF_FORCE, BUF_SENS, BUF_SIZE, BUF_YDOT, advance_buffer, predict_buffer
+from forksim.damper.integrate import BUF_FORCE, BUF_SENS, BUF_SIZE, BUF_WORK, BUF_YDOT, advance_buffer
 from forksim.damper.model import (IP_B, IP_L, IP_T, IP_U, IX_S, IX_VALVE, K_VALVE0, N_STATES, V_K,
                                   V_KSTOP, V_MASS, V_PRE, V_SG, V_STROKE, VALVE_BLOCK, damper_force, flows,
                                   open_area, pack)
@@ -182,7 +182,10 @@ class AutoTuningDamper:
         dt_s, travel_m, rate_m_s = float(dt_s), float(travel_m), float(rate_m_s)
         if not (self._lo <= travel_m <= self._hi and dt_s > 0.0 and math.isfinite(rate_m_s)):
             return None
-        if not predict_buffer(self._buf, self._trial, dt_s, travel_m, rate_m_s, self.substeps, self._P, self._tab):
+        # the step on a copy of the buffer (its states, force, sensitivity and predictor rate; the
+        # workspace is scratch), by the one compiled step: buf is left as it was
+        self._trial[:BUF_WORK] = self._buf[:BUF_WORK]
+        if not advance_buffer(self._trial, dt_s, travel_m, rate_m_s, self.substeps, self._P, self._tab):
             return None
         return float(self._trial[BUF_FORCE]), float(self._trial[BUF_SENS])
 

@@ -762,21 +762,6 @@ def advance_buffer(buf, dt, x_end, v_end, nsub, P, tab):
 
 
 @njit
-def predict_buffer(buf, trial, dt, x_end, v_end, nsub, P, tab):
-    """The step advance_buffer(buf, ...) would take, taken on a copy: buf's states, force,
-    sensitivity and predictor rate are copied into trial (BUF_SIZE floats; its workspace is
-    scratch) and advanced there, so trial[BUF_FORCE], trial[BUF_SENS] are the force and
-    d force / d rate at the end of that step while buf is left as it was. Returns False where
-    the step does not converge (trial then holds no prediction). The coupling's predictor
-    (forksim.fork.coupling) calls it once per physics step."""
-    if trial.shape[0] < BUF_SIZE:
-        raise ValueError("predict_buffer: trial must hold integrate.BUF_SIZE floats")
-    for i in range(BUF_WORK):
-        trial[i] = buf[i]
-    return advance_buffer(trial, dt, x_end, v_end, nsub, P, tab)
-
-
-@njit
 def run_force_sine(y, t0, t_eval, nsub, f0, omega, phase, P, tab, scale, out):
     """Force mode over the output grid t_eval (F = f0 sin(omega t + phase)); rows into out.
 

@@ -70,8 +70,9 @@ coupling was made. For the auto-tuning damper on a built-in spring (exact types)
 coupling also has a compiled mode, `compiled()`: the same arithmetic in compiled functions
 (`fork_step`) that the ride's compiled kernel calls, on the same arrays; the
 spring laws are forksim.fork.springs' own compiled ones, the damper step the damper's own
-(`advance_buffer`, what AutoTuningDamper.advance calls; its prediction `predict_buffer`, what
-AutoTuningDamper.predict calls). tests/fork/test_coupling_modes.py
+(`advance_buffer`, what AutoTuningDamper.advance calls; its prediction is the same compiled
+step on a copy of the buffer, as AutoTuningDamper.predict takes it: one compiled damper step,
+so a fresh install compiles it once). tests/fork/test_coupling_modes.py
 checks the two modes array for array.
 """
 
@@ -85,7 +86,7 @@ from numba import types
 from numba.experimental import structref
 
 from forksim.damper.auto import N_LOGGED, AutoTuningDamper, state_into
-from forksim.damper.integrate import BUF_FORCE, BUF_SENS, BUF_SIZE, advance_buffer, predict_buffer
+from forksim.damper.integrate import BUF_FORCE, BUF_SENS, BUF_SIZE, BUF_WORK, advance_buffer
 from forksim.damper.model import N_STATES
 from forksim.damper.protocol import Damper, SensingDamper, Sensors
 from forksim.errors import DamperError, ForksimError, ParameterError, SimulationDiverged
@@ -145,7 +146,7 @@ class CompiledFork(structref.StructRefProxy):
     fstate  FSTATE layout: the coupling's own state (shared with its Python mode)
     law     the spring's packed constants (forksim.fork.springs.LAW)
     buf, P, tab  the auto-tuning damper's live state and packed parameters (compiled_parts)
-    trial   (integrate.BUF_SIZE,) scratch: the damper's predicted step (predict_buffer)
+    trial   (integrate.BUF_SIZE,) scratch: the damper's predicted step (advance_buffer on a copy of buf)
     advanced     (1,) int64: how many steps the damper has been advanced through (the
             coupling's own counter, shared with its Python mode)
 
@@ -199,9 +200,11 @@ def _prediction(fork, x, v):
     dt = p[PARAM.timestep_s]
     u = predicted_rate(v, fork.fstate[FSTATE.rate_prev_m_s])
     xh = min(max(x + u * dt, p[PARAM.range_lo_m]), p[PARAM.range_hi_m])
-    if (p[PARAM.stroke_lo_m] <= xh <= p[PARAM.stroke_hi_m] and math.isfinite(u)
-            and predict_buffer(fork.buf, fork.trial, dt, xh, u, int(p[PARAM.substeps]), fork.P, fork.tab)):
-        return fork.trial[BUF_FORCE], fork.trial[BUF_SENS], u
+    if p[PARAM.stroke_lo_m] <= xh <= p[PARAM.stroke_hi_m] and math.isfinite(u):
+        for i in range(BUF_WORK):         # the step on a copy (AutoTuningDamper.predict's arithmetic)
+            fork.trial[i] = fork.buf[i]
+        if advance_buffer(fork.trial, dt, xh, u, int(p[PARAM.substeps]), fork.P, fork.tab):
+            return fork.trial[BUF_FORCE], fork.trial[BUF_SENS], u
     return fork.buf[BUF_FORCE], fork.buf[BUF_SENS], v
 
 
@@ -289,7 +292,6 @@ def compile_fast_mode() -> None:
     (forksim.bike.ride.load_kernels)."""
     f1, f2, f3 = (types.Array(types.float64, k, "C") for k in (1, 2, 3))
     advance_buffer.compile((f1, types.float64, types.float64, types.float64, types.int64, f1, f3))
-    predict_buffer.compile((f1, f1, types.float64, types.float64, types.float64, types.int64, f1, f3))
     state_into.compile((f1, f1, f3, f1))
     spring_law.compile((f1, types.float64))
     f8 = types.float64
