@@ -146,22 +146,21 @@ def test_the_trajectory_acceleration_and_the_accelerometer_are_the_same_quantity
 
 @pytest.mark.slow
 def test_the_trajectory_acceleration_converges_with_the_step_where_the_accelerometer_does_not():
-    # a locked fork on a 10 cm edge: the fork's joint damping is large and integrated implicitly,
-    # which MuJoCo's accelerometer (the continuous-time acceleration of the step's start) does not see.
-    # At 3.0 bar the front tyre stays off its rim here (43.5 mm of its 45 mm clearance), so the
-    # peak is the fork's alone: at 1.6 bar the locked fork pinches the tyre to its rim (3.7 kN),
-    # which adds a part that converges at first order with the ride's step (148.9 against 154.0
-    # m/s^2 at 1 and 0.25 ms, docs/compare.md's convergence section)
+    # a locked fork on a 10 cm edge: the rigid fork's lock is a large joint damping (its stiffness
+    # times the step) integrated implicitly, which MuJoCo's accelerometer (the continuous-time
+    # acceleration of the step's start) does not see. At 3.0 bar the front tyre stays off its rim,
+    # so the peak is the fork's alone. (The lockout's oil column, now linearised about its predicted
+    # step, no longer shows it: 114.4 against 116.9 m/s^2 through the accelerometer.)
     out = {}
     for dt in (1e-3, 2.5e-4):
-        sc, cfg, res, sig, win = _ride("edge-10cm-6ms", "lockout", dt, tyre_pressure_bar=3.0)
+        sc, cfg, res, sig, win = _ride("edge-10cm-6ms", "rigid", dt, tyre_pressure_bar=3.0)
         up = EM.windows(win)[0]
         m = up.mask(win.t_s)
         kin = np.max(np.abs(cfc(win.hands_az_m_s2, win.fs_hz) - G_M_S2)[m])
         sensor = np.max(np.abs(cfc(win.extra[HANDS_SENSOR], win.fs_hz) - G_M_S2)[m])
         out[dt] = (kin, sensor)
     # by the convergence rule (forksim.compare.convergence.REL_TOL): the trajectory's peak passes
-    # (112.6 against 115.7 m/s^2), the accelerometer's fails (134.8 against 117.0: 15 % apart)
+    # (295.9 against 288.9 m/s^2), the accelerometer's fails (365.5 against 304.0: 20 % apart)
     assert out[1e-3][0] == pytest.approx(out[2.5e-4][0], rel=REL_TOL)
     assert abs(out[1e-3][1] / out[2.5e-4][1] - 1) > 2 * REL_TOL
 
