@@ -248,7 +248,7 @@ def test_outputs_onto_shipped_presets_and_models_are_refused(files, oracle, monk
 
 @pytest.mark.parametrize("argv", [
     ["params", "--set", "bike", "--out", "{f}"],
-    ["paper", "--csv", "{f}", "--out", "paper"],
+    ["paper", "--csv", "{f}", "--out", "{d}"],
     ["terrain", "flat", "--plot", "{f}.png"],
 ])
 def test_an_existing_output_file_is_refused_without_overwrite(tmp_path, capsys, argv):
@@ -257,7 +257,7 @@ def test_an_existing_output_file_is_refused_without_overwrite(tmp_path, capsys, 
     target = tmp_path / "mine"
     for path in (target, tmp_path / "mine.png"):
         path.write_bytes(b"a file the user had")
-    args = [a.format(f=target) for a in argv]
+    args = [a.format(f=target, d=tmp_path / "out") for a in argv]
     assert cli(args) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "exists; give --overwrite" in err[0] and "mine" in err[0]

@@ -54,9 +54,9 @@ EXTERNAL = [
      signal.SIGINT),
     ("ride: SIGTERM then SIGINT", [*MID_RIDE, "--out", "ride.mcap"], [(1.5, signal.SIGTERM), (1.7, signal.SIGINT)],
      signal.SIGTERM),
-    ("calibrate: SIGINT mid-fit", ["calibrate", "--max-evaluations", "10000", "--out", "old.toml"],
+    ("calibrate: SIGINT mid-fit", ["calibrate", "--max-evaluations", "10000", "--out", "old.toml", "--overwrite"],
      [(4.0, signal.SIGINT)], signal.SIGINT),
-    ("calibrate: SIGTERM mid-fit", ["calibrate", "--max-evaluations", "10000", "--out", "old.toml"],
+    ("calibrate: SIGTERM mid-fit", ["calibrate", "--max-evaluations", "10000", "--out", "old.toml", "--overwrite"],
      [(4.0, signal.SIGTERM)], signal.SIGTERM),
     ("sweep: SIGINT mid-sweep", ["sweep", "spec.toml", "--out", "sw", "--no-plots", "--no-progress"],
      [(0.0, signal.SIGINT)], signal.SIGINT),
@@ -70,7 +70,7 @@ EXTERNAL = [
      [(1.5, signal.SIGTERM)], signal.SIGTERM),
     ("paper --integrator reference: SIGTERM mid-run", ["paper", "--integrator", "reference", "--cycles", "50",
                                                       "--out", "paper"], [(3.0, signal.SIGTERM)], signal.SIGTERM),
-    ("validate bicycle: SIGINT mid-sweep", ["validate", "bicycle", "--no-progress", "--plot", "old.png"],
+    ("validate bicycle: SIGINT mid-sweep", ["validate", "bicycle", "--no-progress", "--plot", "old.png", "--overwrite"],
      [(3.0, signal.SIGINT)], signal.SIGINT),
 ]
 #: stdout closed before the verb writes (`head -n 0` exits at once: `head -1` would race the

@@ -67,3 +67,21 @@ def test_video_renders_every_frame_of_the_logged_poses(ride_log, tmp_path):
     expected = int(np.floor((poses.t_s[-1] - poses.t_s[0]) * 10 + 1e-9)) + 1
     assert meta["size"] == (96, 64) and len(frames) == expected
     assert all(f.std() > 5 for f in frames)  # the bike and terrain are drawn, not a black screen
+
+
+def test_the_traces_shade_the_spans_the_summary_counts_as_locked_out(default_ride_log, tmp_path, monkeypatch):
+    # the shading is the one rule applied to the fork's travel: its spans add up to the summary's
+    # locked-out share (it was once given the shaft velocity)
+    from forksim.replay import logged, plots
+
+    shaded = []
+    monkeypatch.setattr(plots, "_shade_locked", lambda ax, t, travel: shaded.append(plots.locked_spans(t, travel)))
+    assert cli(["replay", str(default_ride_log), "--plot", str(tmp_path / "plots")]) == 0
+    (spans,) = shaded
+    log = forksim.log.read(default_ride_log)
+    t = log.channels["/fork"]["t_s"]
+    dt = float(np.median(np.diff(t)))
+    shaded_s = sum(b - a + dt for a, b in spans)
+    locked = logged.summary(log)["locked_fraction"]
+    assert 0.2 < locked < 0.98                          # the trail: still much of the time, not always
+    assert shaded_s / (t.size * dt) == pytest.approx(locked, abs=2 * dt / (t.size * dt))

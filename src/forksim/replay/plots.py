@@ -128,7 +128,7 @@ def plot_telemetry(channels: dict, out_dir, *, topic: str | None = None, travel_
     fig = _figure(figsize=(10, 5.5))
     a1, a2 = fig.subplots(2, 1, sharex=True)
     a1.plot(t, x_mm, lw=0.7)
-    _shade_locked(a1, t, v)
+    _shade_locked(a1, t, x)
     a1.set(ylabel="travel [mm]", title=f"Fork traces{suffix}")
     a2.plot(t, v_mm, lw=0.5, color="tab:purple")
     for s in (-split_mm, split_mm):
