@@ -103,3 +103,12 @@ def test_a_shipped_tuned_set_rides_its_damper_with_the_sets_params(tmp_path, cap
     assert damper["spec"] == "linear" and damper["params"] == shipped_params("linear-tuned")
     assert dispatcher.main(["ride", "--fork", "linear-tuned", "--params", "x.toml", "--no-log"]) == 2
     assert "brings its own params" in capsys.readouterr().err
+
+
+def test_a_travel_beyond_the_auto_dampers_stroke_is_refused_before_the_ride(capsys):
+    from forksim.cli.main import main as cli
+
+    assert cli(["ride", "--fork", "auto", "--travel-mm", "200", "--duration-s", "1", "--no-log",
+                "--no-progress"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--travel-mm 200" in err[0] and "160 mm" in err[0] and "diverged" not in err[0]

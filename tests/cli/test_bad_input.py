@@ -265,3 +265,24 @@ def test_an_existing_output_file_is_refused_without_overwrite(tmp_path, capsys, 
     assert cli([*args, "--overwrite"]) == 0                                 # and replaced when asked
     written = tmp_path / ("mine.png" if args[0] == "terrain" else "mine")
     assert written.read_bytes() != b"a file the user had"
+
+
+@pytest.mark.parametrize("flag", ["--out", "--cache"])
+def test_a_sweep_dry_run_names_an_output_folder_that_is_a_file(tmp_path, capsys, flag):
+    from forksim.cli.main import main as cli
+
+    f = tmp_path / "se.toml"
+    f.write_text("not a folder\n")
+    assert cli(["sweep", "spool-preload", flag, str(f), "--dry-run"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and flag in err[0] and "is a file, not a folder" in err[0]
+    assert f.read_text() == "not a folder\n"
+
+
+def test_no_log_with_out_is_a_usage_error(tmp_path, capsys):
+    from forksim.cli.main import main as cli
+
+    assert cli(["ride", "--no-log", "--out", str(tmp_path / "x.mcap"), "--duration-s", "1"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--no-log" in err[0] and "--out" in err[0]
+    assert not (tmp_path / "x.mcap").exists()

@@ -225,6 +225,13 @@ class Ride:
 
         cfg, st = self.config, self.setup_static
         self.damper = make_damper(cfg.fork, cfg.params)
+        # a damper with a piston stroke (the auto-tuning one) cannot ride a longer fork travel: said
+        # here, before the ride, not as a divergence at its first step
+        stroke = getattr(getattr(self.damper, "params", None), "piston_stroke_m", None)
+        if stroke is not None and cfg.travel_m > stroke + 1e-9:
+            raise ParameterError(f"ride: --travel-mm {cfg.travel_m * 1e3:g} is beyond the {cfg.fork} damper's piston "
+                                 f"stroke, {stroke * 1e3:g} mm (piston_stroke_m): choose --travel-mm up to "
+                                 f"{stroke * 1e3:g}, or a params file with a longer stroke")
         total = st["total_mass_kg"]
         rider = cfg.rider_mass_kg
         bike = total - rider

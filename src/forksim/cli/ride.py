@@ -147,6 +147,8 @@ def main(argv: list[str]) -> int:
     from forksim.bike.config import RideConfig
 
     args = _parser().parse_args(argv)
+    if args.no_log and args.out:
+        raise UsageError("--no-log writes no log, so there is nothing to write to --out; give one of them", "--out")
     fork, params = _fork_and_params(args)
     config = RideConfig(terrain=args.terrain, seed=args.seed, fork=fork, params=params,
                         spring=args.spring, sag_fraction=args.sag, travel_m=args.travel_mm / 1000.0,

@@ -33,7 +33,12 @@ def main(argv: list[str]) -> int:
     spec = load(args.spec)
     out = pathlib.Path(args.out) if args.out else outputs.child(pathlib.Path("logs") / "sweeps", spec.name,
                                                                  what=f"{args.spec}: sweep.name")
-    if args.dry_run:
+    if args.dry_run:   # writes nothing, but names an output the real run would refuse
+        from forksim.errors import OutputError
+
+        for path, flag in ((out, "--out" if args.out else None), (args.cache and pathlib.Path(args.cache), "--cache")):
+            if path and path.exists() and not path.is_dir():
+                raise OutputError(f"{flag} {path}" if flag else str(path), "is a file, not a folder")
         cases = expand(spec)
         unique = {c.hash: c for c in cases}
         cache = CaseCache(args.cache or out / "cache", spec.evaluator)

@@ -79,7 +79,7 @@ class _SdkReports(logging.Handler):
 def check_new_log(path) -> None:
     """LogError (one line) unless a new log can be started at `path`: neither it nor its partial
     log exists (a ride never replaces a file) and it is not a folder."""
-    for p, what in ((pathlib.Path(path), "a log"), (partial_path(path), "the partial log of an earlier ride")):
+    for p, what in ((pathlib.Path(path), "a file"), (partial_path(path), "the partial log of an earlier ride")):
         if p.is_dir():
             raise LogError(f"{p}: is a directory, not a log path")
         if p.exists() or p.is_symlink():
