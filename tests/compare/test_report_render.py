@@ -92,7 +92,8 @@ def test_report_files_are_complete_and_self_contained(rendered):
     assert re.search(r'<td class="lose" style="background:#d62728">-10\d%</td>', doc)
     assert '<td class="win" style="background:' in doc
     # the paragraph: auto (2000 N) loses peak force to linear (1000 N), beats auto-noqr (3000 N)
-    assert ("edge: auto beats every passive fork on no metric, and loses to one on peak axial fork force (to "
+    # (only linear rode: the paragraph names it, not "every passive fork")
+    assert ("edge: auto beats linear on no metric, and loses to it on peak axial fork force (to "
             "linear). Its QR valves (against auto-noqr) help on peak axial fork force") in doc
     # auto-onset (500 N) beats linear where auto loses: the readings' verdicts differ
     i = doc.index("The two readings of the paper")

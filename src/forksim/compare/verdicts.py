@@ -114,8 +114,11 @@ def scenario_paragraph(rows: Sequence[dict[str, Any]], scenario: str, subject: s
             if c and c["verdict"] in ("win", "lose"):
                 (good if c["verdict"] == "win" else bad).append(label)
     seed_note = " (one seed: no intervals)" if any(r["single_seed"] for r in mine) else ""
-    text = (f"{subject} beats every passive fork on {'; '.join(wins) or 'no metric'}, "
-            f"and loses to one on {'; '.join(losses) or 'no metric'}.")
+    # name who rode: "every passive fork" only when more than one did
+    beaten = f"every passive fork ({', '.join(passive)})" if len(passive) > 1 else (passive[0] if passive else
+                                                                                  "the passive forks (none rode)")
+    text = (f"{subject} beats {beaten} on {'; '.join(wins) or 'no metric'}, "
+            f"and loses to {'one' if len(passive) > 1 else 'it'} on {'; '.join(losses) or 'no metric'}.")
     if any(r["opponent"] == electronic for r in mine):
         text += (f" Against the electronic lockout it wins on {', '.join(el_good) or 'no metric'}"
                  f" and loses on {', '.join(el_bad) or 'no metric'}.")
