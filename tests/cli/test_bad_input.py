@@ -286,3 +286,15 @@ def test_no_log_with_out_is_a_usage_error(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--no-log" in err[0] and "--out" in err[0]
     assert not (tmp_path / "x.mcap").exists()
+
+
+@pytest.mark.parametrize("argv, flag", [(["paper", "--params", "{p}", "--out", "{d}"], "--params"),
+                                        (["params", "--set", "{p}"], "--set")])
+def test_paper_and_params_name_a_params_file_of_another_damper(tmp_path, capsys, argv, flag):
+    from forksim.cli.main import main as cli
+
+    p = tmp_path / "lin.toml"
+    p.write_text("damping_n_s_m = 700.0\n")
+    assert cli([a.format(p=p, d=tmp_path / "out") for a in argv]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{flag}: is a params file for the linear damper" in err[0] and "lin.toml" in err[0]

@@ -55,6 +55,11 @@ def main(argv: list[str]) -> int:
                            cavitation=a.model == "cavitation")
     except ParameterError as e:
         raise UsageError(e.problem or str(e), f"--{e.key.replace('_', '-')}" if e.key else None) from None
+    if a.params:
+        from forksim.fork.registry import check_params_kind
+
+        check_params_kind("auto", a.params, advice="forksim paper runs the auto-tuning damper's model: give a "
+                                                    "params file of its keys (forksim params --set paper)")
     params = load_params(a.params) if a.params else get_params_set({"lag": "paper", "onset": "paper-onset"}[a.reading])
     out_dir = outputs.output_dir(a.out, inputs=[a.params], files=["fig9.png"], flag="--out")
     csv_path = outputs.output_file(a.csv, inputs=[a.params], flag="--csv", replace=a.overwrite) if a.csv else None

@@ -18,6 +18,11 @@ def main(argv: list[str]) -> int:
     outputs.add_overwrite_flag(ap)
     a = ap.parse_args(argv)
     with resolving("--set"):
+        if pathlib.Path(a.set).is_file():
+            from forksim.fork.registry import check_params_kind
+
+            check_params_kind("auto", a.set, advice="forksim params exports the auto-tuning damper's sets: give "
+                                                    "one of its sets or a params file of its keys", flag="--set")
         text = dump_params(get_params_set(a.set))
     if a.out:
         source = a.set if pathlib.Path(a.set).is_file() else None

@@ -66,9 +66,10 @@ def _param_fields() -> dict[str, frozenset[str]]:
     return {name: frozenset(f.name for f in dataclasses.fields(c)) for name, c in classes.items()}
 
 
-def check_params_kind(spec: str, params_path: str | Path) -> None:
+def check_params_kind(spec: str, params_path: str | Path, advice: str | None = None, flag: str = "--params") -> None:
     """Refuse, in one line, a params file written for another built-in damper than `spec` (its keys
-    are all another's and not all this one's), naming the damper it is for."""
+    are all another's and not all this one's), naming the damper it is for; `advice` replaces the
+    ride's (which --fork to give)."""
     data = schema.read_toml(params_path, error=ParameterError, what="damper params file")
     keys = set(data) - {"name"}
     fields = _param_fields()
@@ -79,9 +80,9 @@ def check_params_kind(spec: str, params_path: str | Path) -> None:
                    key=lambda name: len(fields[name] - keys))
     if kinds:
         also = f" (or {', '.join(kinds[1:])})" if len(kinds) > 1 else ""
-        raise ParameterError(source=str(params_path), key="--params",
+        raise ParameterError(source=str(params_path), key=flag,
                              problem=f"is a params file for the {kinds[0]} damper{also}, not {spec}: "
-                                     f"give --fork {kinds[0]}, or a params file with {spec}'s keys")
+                                     + (advice or f"give --fork {kinds[0]}, or a params file with {spec}'s keys"))
 
 
 _METHODS = ("reset", "advance", "force_n", "rate_sensitivity_n_s_m", "state")
