@@ -43,7 +43,7 @@ def test_tuned_verdicts_may_not_ride_the_tuning_seeds(capsys):
 
 
 def test_an_unknown_tuned_set_is_a_usage_error_before_any_ride(capsys):
-    for name, says in (("rigid-tuned", "no shipped tuned set"), ("pogo-tuned", "unknown damper 'pogo'")):
+    for name, says in (("rigid-tuned", "no shipped tuned set"), ("pogo-tuned", "unknown damper 'pogo-tuned'"), ("auto-tunedd", "a shipped tuned set (auto-onset-tuned, auto-tuned")):
         rc = cli.main(["compare", "--damper", name, "--scenario", "edge-5cm-6ms", "--out", "/nonexistent-never"])
         assert rc == 2
         err = capsys.readouterr().err.strip().splitlines()

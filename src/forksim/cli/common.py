@@ -107,3 +107,20 @@ def integer(lo: int | None = None, hi: int | None = None, *, why: str = "") -> C
 
     parse.__name__ = "integer"
     return parse
+
+
+def check_fork(spec: str) -> None:
+    """A --fork / --damper value the command line accepts: a built-in damper, a shipped tuned set
+    (`linear-tuned`) or 'package.module:Class'; else the registry's one-line error, listing the
+    tuned sets too."""
+    from forksim.compare.dampers import base_damper, is_tuned
+    from forksim.compare.tuned import shipped_names
+    from forksim.errors import ParameterError
+    from forksim.fork.registry import DAMPER_NAMES, check_spec
+
+    try:
+        check_spec(base_damper(spec) if is_tuned(spec) else spec)
+    except ParameterError:
+        raise ParameterError(f"unknown damper '{spec}': expected one of {', '.join(DAMPER_NAMES)}, a shipped "
+                             f"tuned set ({', '.join(shipped_names())}) or 'package.module:Class'",
+                             choices=(*DAMPER_NAMES, *shipped_names())) from None

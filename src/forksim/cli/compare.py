@@ -6,7 +6,7 @@ import json
 import os
 import sys
 
-from forksim.cli.common import Parser, integer, resolving
+from forksim.cli.common import Parser, check_fork, integer, resolving
 from forksim.errors import ForksimError, UsageError
 
 #: Most seeds per scenario, chosen: 100 seeds x 10 scenarios x 7 dampers are 7000 rides, hours on a
@@ -95,11 +95,11 @@ def main(argv: list[str]) -> int:
     dampers = list(dict.fromkeys(args.damper)) or list(DAMPERS)
     from forksim.compare.dampers import base_damper, is_tuned
     from forksim.compare.tuned import shipped_params, shipped_record
-    from forksim.fork.registry import check_spec, make_damper
+    from forksim.fork.registry import make_damper
 
     for d in dampers:
         with resolving("--damper"):
-            check_spec(base_damper(d))
+            check_fork(d)
     n_seeds = args.seeds if args.seeds is not None else (1 if args.quick else DEFAULT_SEEDS)
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     seeds = list(range(args.first_seed, args.first_seed + n_seeds))

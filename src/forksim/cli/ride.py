@@ -7,7 +7,7 @@ import json
 import pathlib
 import re
 
-from forksim.cli.common import Parser, flag_type, resolving
+from forksim.cli.common import Parser, check_fork, flag_type, resolving
 from forksim.errors import ForksimError, UsageError
 
 
@@ -156,12 +156,10 @@ def main(argv: list[str]) -> int:
                         speed_m_s=args.speed_m_s, duration_s=args.duration_s, planar=args.planar,
                         start_x_m=args.start_x_m, fork_friction_n=args.fork_friction_n,
                         tyre_pressure_bar=args.tyre_pressure_bar)
-    from forksim.fork.registry import check_spec
-
     with resolving("--terrain"):
         config.terrain_spec()
     with resolving("--fork"):
-        check_spec(config.fork)
+        check_fork(args.fork)
     log_path = None
     if not args.no_log:
         from forksim import outputs
