@@ -199,6 +199,14 @@ def _height(z, dx, x):
     return z[i] + t * (z[i + 1] - z[i])
 
 
+@njit(inline="always")
+def _deepest(dl, r, vx, vy, vz):
+    """A new deepest local deflection dl at the terrain point (vx, vy, vz) from the centre, r away:
+    (dl, the unit direction from that point to the centre)."""
+    ir = 1.0 / max(r, 1e-9)
+    return dl, -vx * ir, -vy * ir, -vz * ir
+
+
 @njit
 def _invert_area(area, table_area, table_defl):
     n = table_area.shape[0]
@@ -271,11 +279,7 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
             sx -= vx * inv
             sz -= vz * inv
             if dl > dmax:
-                dmax = dl
-                ir = 1.0 / max(r, 1e-9)
-                rx = -vx * ir
-                ry = -vy * ir
-                rz = -vz * ir
+                dmax, rx, ry, rz = _deepest(dl, r, vx, vy, vz)
             wsum += wt
             px += vx * wt
             py += vy * wt
@@ -299,11 +303,7 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
             r = math.sqrt(vx * vx + vy * vy + vz * vz)
             dl = R - r
             if dl > dmax:
-                dmax = dl
-                ir = 1.0 / max(r, 1e-9)
-                rx = -vx * ir
-                ry = -vy * ir
-                rz = -vz * ir
+                dmax, rx, ry, rz = _deepest(dl, r, vx, vy, vz)
     for k in range(N_OUT):
         out[k] = 0.0
     if area <= 0.0:
