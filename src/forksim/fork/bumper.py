@@ -24,11 +24,12 @@ spring is treated: force at the step's start plus its stiffness times dt as impl
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from forksim import schema
 from forksim.errors import ParameterError
 from forksim.jit import njit
+from forksim.schema import param
 from forksim.metrics.events import BUMPER_LENGTH_M
 
 
@@ -36,15 +37,12 @@ from forksim.metrics.events import BUMPER_LENGTH_M
 class BumperParams:
     """The bumper's law (module docstring); `engage_m` is set by the coupling from the travel."""
 
-    linear_n_m: float = 5.0e4
-    cubic_n_m3: float = 2.5e9
-    length_m: float = BUMPER_LENGTH_M
+    linear_n_m: float = param(5.0e4, ge=0.0)
+    cubic_n_m3: float = param(2.5e9, ge=0.0)
+    length_m: float = param(BUMPER_LENGTH_M, ge=0.0)
 
     def __post_init__(self) -> None:
-        for name in ("linear_n_m", "cubic_n_m3", "length_m"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-                raise ParameterError(f"BumperParams.{name} must be finite and >= 0, got {v!r}")
+        schema.check(self, error=ParameterError, source="BumperParams")
 
     def force_n(self, depth_m: float) -> float:
         """Force at `depth_m` past engagement."""

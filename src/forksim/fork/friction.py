@@ -42,8 +42,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from forksim import schema
 from forksim.errors import ParameterError
 from forksim.jit import njit
+from forksim.schema import param
 
 #: Break-out over sliding friction, chosen: 40 N over 25 N (module docstring).
 BREAKOUT_RATIO = 1.6
@@ -57,20 +59,15 @@ _SQRT_2E = math.sqrt(2.0 * math.e)
 class FrictionParams:
     """Seal and bushing friction along the slide axis (module docstring for the numbers)."""
 
-    coulomb_n: float = 25.0
-    breakout_n: float = 25.0 * BREAKOUT_RATIO
-    breakout_velocity_m_s: float = BREAKOUT_VELOCITY_M_S
+    coulomb_n: float = param(25.0, ge=0.0)
+    breakout_n: float = param(25.0 * BREAKOUT_RATIO, ge=0.0)
+    breakout_velocity_m_s: float = param(BREAKOUT_VELOCITY_M_S, gt=0.0)
 
     def __post_init__(self) -> None:
-        for name in ("coulomb_n", "breakout_n", "breakout_velocity_m_s"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
-                raise ParameterError(f"FrictionParams.{name} must be finite and >= 0, got {v!r}")
+        schema.check(self, error=ParameterError, source="FrictionParams")
         if self.breakout_n < self.coulomb_n:
-            raise ParameterError(f"FrictionParams.breakout_n must be >= coulomb_n = {self.coulomb_n:g}, "
-                                 f"got {self.breakout_n:g}")
-        if self.breakout_velocity_m_s <= 0.0:
-            raise ParameterError("FrictionParams.breakout_velocity_m_s must be > 0")
+            raise ParameterError(source="FrictionParams", key="breakout_n",
+                                 problem=f"must be >= coulomb_n = {self.coulomb_n:g}, got {self.breakout_n:g}")
 
     @classmethod
     def sliding(cls, coulomb_n: float) -> "FrictionParams":
