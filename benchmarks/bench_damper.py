@@ -86,7 +86,7 @@ def run(quick: bool) -> list[dict]:
         t = _best(ride, reps)
         rows.append({"name": f"AutoTuningDamper.advance+force+sens per 1 ms step{label}",
                      "value": t / n * 1e6, "unit": "us"})
-        buf, P, tab, nsub, _, _ = d.compiled_parts()
+        buf, _, P, tab, nsub, _, _ = d.compiled_parts()
 
         def compiled():
             d.reset(0.03)

@@ -54,7 +54,7 @@ def _modes(n: int, reps: int) -> list[dict]:
     damper = AutoTuningDamper()
     c = fc.ForkCoupling(m, d, "fork", damper, air_spring_for_sag(damper=damper))
     fork = c.compiled()
-    buf, P, tab, *_ = damper.compiled_parts()
+    buf, _, P, tab, *_ = damper.compiled_parts()
     rows = np.zeros((n, fc.N_FORK_FIELDS + len(damper.state_names)))
 
     def reset():   # the damper at rest at the motion's first travel, no step finished yet

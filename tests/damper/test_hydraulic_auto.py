@@ -143,7 +143,7 @@ def test_same_inputs_give_identical_states():
 
 def test_advance_buffer_refuses_a_buffer_without_its_workspace():
     d = AutoTuningDamper()
-    buf, P, tab, nsub, _, _ = d.compiled_parts()
+    buf, _, P, tab, nsub, _, _ = d.compiled_parts()
     assert len(buf) == BUF_SIZE
     with pytest.raises(ValueError, match="BUF_SIZE"):
         advance_buffer(buf[:BUF_WORK].copy(), DT, 0.03, 0.0, nsub, P, tab)

@@ -21,7 +21,8 @@ import math
 
 import numpy as np
 
-from forksim.damper.integrate import BUF_FORCE, BUF_SENS, BUF_SIZE, BUF_WORK, BUF_YDOT, advance_buffer
+from forksim.damper.integrate import (BUF_FORCE, BUF_RECORD, BUF_SENS, BUF_SIZE, BUF_WORK, BUF_YDOT, REC,
+                                      advance_from_prediction, predict_buffer)
 from forksim.damper.model import (IP_B, IP_L, IP_T, IP_U, IX_S, IX_VALVE, K_VALVE0, N_STATES, V_K,
                                   V_KSTOP, V_MASS, V_PRE, V_SG, V_STROKE, VALVE_BLOCK, damper_force, flows,
                                   open_area, pack)
@@ -131,11 +132,12 @@ class AutoTuningDamper:
         self.qr_valves = bool(qr_valves)
         self.substeps = int(substeps)
         self._P, self._tab = pack(self.params, cavitation=self.cavitation, qr_valves=self.qr_valves)
-        # buf = 16 states, force, rate sensitivity, predictor rate, the step's workspace
+        # buf = 16 states, force, rate sensitivity, predictor history, the step's workspace
         # (one array, one cheap compiled call that allocates nothing; see integrate.BUF_SIZE)
         self._buf = np.zeros(BUF_SIZE)
         self._y = self._buf[:N_STATES]
-        self._trial = np.zeros(BUF_SIZE)        # predict's copy of buf (its contents are scratch)
+        # predict's copy of buf: its step, which the next advance from the same state starts from
+        self._trial = np.zeros(BUF_SIZE)
         self._t = 0.0
         self._lo = -self.params.piston_extension_m - 1e-9
         self._hi = self.params.piston_stroke_m + 1e-9
@@ -146,7 +148,8 @@ class AutoTuningDamper:
         travel_m = float(travel_m)
         self._check_travel(travel_m)
         self._y[:] = equilibrium_state(self.params, travel_m, self._P)
-        self._buf[BUF_YDOT:BUF_YDOT + N_STATES] = 0.0      # no predictor after a reset
+        self._buf[BUF_YDOT:BUF_WORK] = 0.0      # no predictor history after a reset
+        self._trial[BUF_RECORD + REC.done] = 0.0    # nor a prediction to start from
         if not self.qr_valves:
             self._y[IX_VALVE[2]] = self._y[IX_VALVE[3]] = 0.0
         self._t = 0.0
@@ -160,7 +163,9 @@ class AutoTuningDamper:
             self._check_travel(float(travel_m))
         if not dt_s > 0.0:
             raise SimulationDiverged(self._t, f"auto-tuning damper: dt_s must be > 0, got {dt_s}")
-        if not advance_buffer(self._buf, dt_s, travel_m, rate_m_s, self.substeps, self._P, self._tab):
+        # warm-started from the last predict() where that was a step from this state over dt_s
+        if not advance_from_prediction(self._buf, self._trial, dt_s, travel_m, rate_m_s, self.substeps, self._P,
+                                       self._tab):
             raise self.convergence_error(travel_m, rate_m_s)
         self._t += dt_s
 
@@ -182,19 +187,20 @@ class AutoTuningDamper:
         dt_s, travel_m, rate_m_s = float(dt_s), float(travel_m), float(rate_m_s)
         if not (self._lo <= travel_m <= self._hi and dt_s > 0.0 and math.isfinite(rate_m_s)):
             return None
-        # the step on a copy of the buffer (its states, force, sensitivity and predictor rate; the
-        # workspace is scratch), by the one compiled step: buf is left as it was
-        self._trial[:BUF_WORK] = self._buf[:BUF_WORK]
-        if not advance_buffer(self._trial, dt_s, travel_m, rate_m_s, self.substeps, self._P, self._tab):
+        # the step on a copy of the buffer (its states, force, sensitivity and predictor history), by the
+        # one compiled step: buf is left as it was; the next advance from here starts from it
+        if not predict_buffer(self._buf, self._trial, dt_s, travel_m, rate_m_s, self.substeps, self._P, self._tab):
             return None
         return float(self._trial[BUF_FORCE]), float(self._trial[BUF_SENS])
 
     # -- for the coupling's compiled mode (forksim.fork.coupling) ---------------------------
     def compiled_parts(self) -> tuple:
-        """(buf, P, tab, substeps, travel_lo_m, travel_hi_m): what `advance` hands the compiled
-        step, so a compiled loop can make exactly the same call (advance_buffer on buf, which is
-        this damper's live state: force_n(), state() etc. stay true). Call `add_time` after."""
-        return self._buf, self._P, self._tab, self.substeps, self._lo, self._hi
+        """(buf, trial, P, tab, substeps, travel_lo_m, travel_hi_m): what `advance` and `predict` hand
+        the compiled step, so a compiled loop can make exactly the same calls (predict_buffer on buf
+        into trial, advance_from_prediction on buf from trial; buf is this damper's live state, so
+        force_n(), state() etc. stay true, and trial its last prediction, so an advance here after
+        a compiled prediction starts from it as the compiled one would). Call `add_time` after."""
+        return self._buf, self._trial, self._P, self._tab, self.substeps, self._lo, self._hi
 
     def add_time(self, t_s: float) -> None:
         """Account for steps advanced by a compiled loop (the clock only labels errors)."""

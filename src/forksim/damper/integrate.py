@@ -51,7 +51,7 @@ from forksim.damper.model import (IP_B, IP_L, IP_T, IP_U, K_A1, K_A2, K_A3, K_AB
                                   V_MASS, V_ON, V_SDP, V_STROKE, VALVE_BLOCK, beta_eff, oil_potential, oil_pressure,
                                   open_area, open_area_slope, phi, phi_slope, rhs, volumes_ok)
 from forksim.errors import SimulationDiverged
-from forksim.jit import njit
+from forksim.jit import named_indices, njit
 
 _SCALE = STATE_SCALE.copy()
 _SCALE_C = STATE_SCALE.copy()      # frozen into compiled code as a constant
@@ -61,12 +61,13 @@ FULL_NEWTON = 0           # 1: rebuild the matrix every iteration
 ANALYTIC_JACOBIAN = 1     # 0: finite differences (8 grouped residual evaluations)
 MAX_HALVINGS = 12
 
-# advance_buffer's buf: the 16 states, the force, the rate sensitivity, the predictor rate,
-# then the compiled chain's workspace (so a physics step allocates nothing)
+# advance_buffer's buf: the 16 states, the force, the rate sensitivity, the predictor's history
+# (the last step's mean rate of change, then the one before's), then the compiled chain's
+# workspace (so a physics step allocates nothing)
 BUF_FORCE = N_STATES
 BUF_SENS = N_STATES + 1
 BUF_YDOT = N_STATES + 2
-BUF_WORK = 2 * N_STATES + 2
+BUF_WORK = 3 * N_STATES + 2
 # the structured factor of prescribed mode (_arrow_factor): per valve j at 12 j: A_j^-1 (4),
 # T_j = A_j^-1 J[leaf, hub] (4), K_j = J[hub, leaf] A_j^-1 (4); the shaft's at 48: S^-1 (9),
 # T_S (2 columns of 3), K_S (2 rows of 3); the hub's 2x2 LU at 69: swap flag, u00, u01, l10, u11
@@ -80,12 +81,24 @@ _W_DQ = 9 * N_STATES
 _W_PIV = _W_DQ + 4
 _W_ARW = _W_PIV + N_STATES
 _W_JAC = _W_ARW + ARROW_WORK
-BE_WORK = _W_JAC + N_STATES * N_STATES
-# advance_prescribed's: z, w, y at the step start, w of the current attempt, then _be_solve's
-_P_Z, _P_W, _P_Y0, _P_WT = (k * N_STATES for k in range(4))
-_P_BE = 4 * N_STATES
-PRESCRIBED_WORK = _P_BE + BE_WORK
+_W_DENSE = _W_JAC + N_STATES * N_STATES   # 1.0: the factor in jac, piv is the dense LU; 0.0: the arrow's
+_W_WARM = _W_DENSE + 1    # set by the caller: 1.0 = start from the iterate and factor in ws (_be_solve)
+BE_WORK = _W_WARM + 1
+# advance_prescribed's: z, w, y at the step start, w of the current attempt, then _be_solve's,
+# the predictor rate, then _be_solve's, then the step's record (_P_REC, REC layout), which with
+# y at the start, _be_solve's last iterate and factor and w = dz/du is what a step from the same
+# start over the same interval can start from (advance_from_prediction)
+_P_Z, _P_W, _P_Y0, _P_WT, _P_PR = (k * N_STATES for k in range(5))
+_P_BE = 5 * N_STATES
+_P_REC = _P_BE + BE_WORK
+#: the record of advance_prescribed's last step: done (1.0: it converged; 0.0: none, failed or
+#: spent), its dt, end rate, end travel and substeps, and one_solve (1.0: one solve over the whole
+#: interval, so its iterate, factor and w describe the step)
+REC = named_indices("StepRecord", ("done", "dt_s", "rate_m_s", "travel_m", "substeps", "one_solve"))
+PRESCRIBED_WORK = _P_REC + len(REC)
 BUF_SIZE = BUF_WORK + PRESCRIBED_WORK
+#: where a buffer's step record starts (a prediction is forgotten by zeroing its `done`)
+BUF_RECORD = BUF_WORK + _P_REC
 
 
 @njit
@@ -379,13 +392,18 @@ def _residual(z, zold, dt, prescribed, f_m, P, tab, ytmp, f, g):
 def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end, ydot, ws):
     """One backward-Euler step from y over dt; solution in z (both physical). Newton works
     in solver coordinates (oil potentials), starting from the predictor y + dt ydot
-    (ydot: the last step's mean rate; zeros for none). Returns Newton iterations, or -1.
+    (ydot: the predictor rate; zeros for none). Returns Newton iterations, or -1.
 
     In prescribed mode rows 0-1 are x_m = x_end, v_m = v_end, and w (in: dy/du at the
     step start, u = the step's rate) becomes dz/du, where x_end = x_step_start + u tau_end:
     implicit function theorem, J dz/du = (tau_end, 1, dy/du[2:]).
 
-    ws: scratch of at least BE_WORK floats (nothing is allocated here).
+    ws: scratch of at least BE_WORK floats (nothing is allocated here), and one input:
+    ws[_W_WARM] (the caller sets it) 0.0 = Newton starts at the predictor; 1.0 = a warm start, from
+    the iterate already in ws (its zs, solver coordinates) with the factored matrix already in ws
+    (jac, piv, arw and the dense flag, as a solve left them), rebuilt only when convergence slows,
+    as ever (ydot is not read). The convergence test is the same either way, so the solution is
+    the same to the solver tolerance. (A flag in ws, not an argument: one compiled copy serves both.)
     """
     n = N_STATES
     f = ws[_W_F:_W_F + n]
@@ -401,14 +419,19 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
     piv = ws[_W_PIV:_W_PIV + n]
     arw = ws[_W_ARW:_W_ARW + ARROW_WORK]
     jac = ws[_W_JAC:_W_JAC + n * n].reshape((n, n))
+    warm = ws[_W_WARM] != 0.0
     to_solver(y, P, zold)
-    for i in range(n):
-        yt[i] = y[i] + dt * ydot[i]
-    to_solver(yt, P, zs)
+    if not warm:
+        for i in range(n):
+            yt[i] = y[i] + dt * ydot[i]
+        to_solver(yt, P, zs)
     if prescribed:
         zs[0] = x_end
         zs[1] = v_end
-    if not _residual(zs, zold, dt, prescribed, f_m, P, tab, yt, f, g):
+    if warm:
+        if not _residual(zs, zold, dt, prescribed, f_m, P, tab, yt, f, g):
+            return -1
+    elif not _residual(zs, zold, dt, prescribed, f_m, P, tab, yt, f, g):
         for i in range(n):           # predictor left the valid states: start from y
             zs[i] = zold[i]
         if prescribed:
@@ -419,9 +442,9 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
     norm = _scaled_norm(g, scale)
     # from here on yt = from_solver(zs) (the residual's physical state) at the top of each iteration
     fresh = False          # is jac evaluated at the current iterate?
-    have_jac = False
-    fresh_ok = False
-    dense = True           # which factor: dense LU in jac, or the structured one in arw
+    have_jac = warm        # a warm start brings its factored matrix
+    fresh_ok = warm
+    dense = ws[_W_DENSE] != 0.0 if warm else True   # which factor: dense LU in jac, or the structured one in arw
     for it in range(NEWTON_MAXIT):
         if not have_jac or not fresh_ok:
             # simplified Newton: the matrix is rebuilt only when convergence slows
@@ -429,9 +452,12 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
                 _jacobian_into(zs, yt, dt, prescribed, P, tab, jac, dq)
                 # prescribed mode: the structured solve, unless a leaf or the hub is singular
                 dense = not (prescribed and _arrow_factor(jac, arw))
+                ws[_W_DENSE] = 1.0 if dense else 0.0
                 if dense and not _lu_factor(jac, piv, n):
                     return -1
             else:
+                dense = True
+                ws[_W_DENSE] = 1.0
                 if not _jacobian(zs, zold, dt, prescribed, f_m, P, tab, scale, g, jac, piv, zt, yt, f2, g2, dz):
                     return -1
                 from_solver(zs, P, yt)
@@ -689,27 +715,35 @@ def _scaled_norm(v, scale):
 
 
 @njit(inline="always")
-def advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, scale, sens_out, ydot, ws):
+def advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, scale, sens_out, hist, ws):
     """Advance y in place over dt with the piston moving at v_end, ending at x_end.
 
     nsub backward-Euler substeps (the piston interpolated linearly from y[0] to
     x_end); a substep whose Newton fails is halved, up to MAX_HALVINGS times. Returns
     False if it could not converge. sens_out[0] = d(force at the end)/d(v_end) of the
-    whole step, chained through the substeps. ydot (in/out): the predictor rate, updated
-    to this step's mean rate of change. ws: scratch of at least PRESCRIBED_WORK floats.
+    whole step, chained through the substeps. hist (in/out, 32 floats): the last step's mean
+    rate of change of the states, then the one before's; Newton starts each substep from the
+    rate extrapolated from the two (2 hist[:16] - hist[16:], the states' quadratic extrapolation;
+    a quarter of the linear one's error at the ride's median step, so fewer Newton iterations),
+    and this step's mean rate then shifts in. ws: scratch of at least PRESCRIBED_WORK floats.
     """
     z = ws[_P_Z:_P_Z + N_STATES]
     w = ws[_P_W:_P_W + N_STATES]
     y_start = ws[_P_Y0:_P_Y0 + N_STATES]
     wt = ws[_P_WT:_P_WT + N_STATES]
-    wbe = ws[_P_BE:]
+    wbe = ws[_P_BE:_P_REC]
+    rec = ws[_P_REC:_P_REC + len(REC)]
+    rec[REC.done] = 0.0
+    ydot = ws[_P_PR:_P_PR + N_STATES]    # the predictor rate
     for i in range(N_STATES):
         w[i] = 0.0
         y_start[i] = y[i]
+        ydot[i] = 2.0 * hist[i] - hist[N_STATES + i]
     x0 = y[0]
     use_pred = True
     h = dt / nsub
     tau = 0.0
+    solves = 0
     for s in range(nsub):
         xe = x0 + (x_end - x0) * (s + 1) / nsub
         done = 0.0
@@ -720,6 +754,7 @@ def advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, scale, sens_out, ydot,
             xe_sub = xs + (xe - xs) * hh / (h - done)
             for i in range(N_STATES):
                 wt[i] = w[i]
+            wbe[_W_WARM] = 0.0
             it = _be_solve(y, hh, True, 0.0, xe_sub, v_end, P, tab, scale, z, wt, tau + hh, ydot, wbe)
             if it < 0 and use_pred:
                 use_pred = False          # retry without the predictor before halving
@@ -736,17 +771,69 @@ def advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, scale, sens_out, ydot,
                 w[i] = wt[i]
             done += hh
             tau += hh
-    for i in range(N_STATES):
-        ydot[i] = (y[i] - y_start[i]) / dt
-    # w is in solver coordinates: dp_l/du = (beta_eff / beta) dpsi_l/du
-    sens_out[0] = P[K_A1] * w[IP_L] * beta_eff(y[IP_L], P) / P[K_BETA] - P[K_A2] * w[IP_B]
+            solves += 1
+    _step_end(y, y_start, w, dt, P, sens_out, hist)
+    rec[REC.done] = 1.0
+    rec[REC.dt_s] = dt
+    rec[REC.rate_m_s] = v_end
+    rec[REC.travel_m] = x_end
+    rec[REC.substeps] = nsub
+    rec[REC.one_solve] = 1.0 if solves == 1 else 0.0
     return True
+
+
+@njit(inline="always")
+def _step_end(y, y_start, w, dt, P, sens_out, hist):
+    """A prescribed step's outputs: the predictor's history (advance_prescribed) shifted, the step's
+    mean rate of change in front, and sens_out[0] = d(force at the end)/du from w = dz/du (solver
+    coordinates: dp_l/du = (beta_eff / beta) dpsi_l/du)."""
+    for i in range(N_STATES):
+        hist[N_STATES + i] = hist[i]
+        hist[i] = (y[i] - y_start[i]) / dt
+    sens_out[0] = P[K_A1] * w[IP_L] * beta_eff(y[IP_L], P) / P[K_BETA] - P[K_A2] * w[IP_B]
+
+
+@njit(inline="always")
+def _warm_step(y, dt, x_end, v_end, P, tab, scale, sens_out, hist, wp):
+    """advance_prescribed's step (one substep) from y over dt, started from the step recorded in the
+    workspace wp (PRESCRIBED_WORK floats, as a one-solve advance_prescribed from the same y over the
+    same dt left it; the caller checks): Newton starts at its end state moved along its sensitivity,
+    z_p + (dz/du)_p (v_end - u_p), with its factored matrix (simplified Newton across the two solves;
+    the same convergence test). Uses wp as its workspace. False (y, hist, sens_out untouched) where
+    this Newton fails: the caller steps cold."""
+    rec = wp[_P_REC:_P_REC + len(REC)]
+    y_start = wp[_P_Y0:_P_Y0 + N_STATES]
+    z = wp[_P_Z:_P_Z + N_STATES]
+    w = wp[_P_W:_P_W + N_STATES]
+    wt = wp[_P_WT:_P_WT + N_STATES]
+    wbe = wp[_P_BE:_P_REC]
+    zs = wbe[_W_ZS:_W_ZS + N_STATES]     # the recorded step's last iterate (solver coordinates)
+    du = v_end - rec[REC.rate_m_s]
+    for i in range(N_STATES):
+        zs[i] += w[i] * du
+        wt[i] = 0.0
+    wbe[_W_WARM] = 1.0
+    if _be_solve(y, dt, True, 0.0, x_end, v_end, P, tab, scale, z, wt, dt, hist, wbe) < 0:
+        return False
+    for i in range(N_STATES):
+        y[i] = z[i]
+    _step_end(y, y_start, wt, dt, P, sens_out, hist)
+    return True
+
+
+@njit(inline="always")
+def _buffer_outputs(buf, P):
+    """buf[16] = the force of the states in buf[:16], buf[17] = max(0, d force / d rate)."""
+    y = buf
+    buf[BUF_FORCE] = y[IP_L] * P[K_A1] - y[IP_B] * P[K_A2] - P[K_PA] * P[K_A3]
+    buf[BUF_SENS] = max(0.0, buf[BUF_SENS])
 
 
 @njit
 def advance_buffer(buf, dt, x_end, v_end, nsub, P, tab):
     """advance_prescribed on buf[:16], then buf[16] = force, buf[17] = max(0, d force / d rate);
-    buf[18:34] carries the predictor rate between steps, buf[34:BUF_SIZE] is the workspace.
+    buf[18:50] carries the predictor's history between steps (advance_prescribed),
+    buf[50:BUF_SIZE] is the workspace.
 
     One compiled call per physics step with few arguments (the Python wrapper's cost
     is mostly argument unboxing), and no allocation."""
@@ -754,11 +841,56 @@ def advance_buffer(buf, dt, x_end, v_end, nsub, P, tab):
         raise ValueError("advance_buffer: buf must hold integrate.BUF_SIZE floats")
     y = buf[:N_STATES]
     sens = buf[BUF_SENS:BUF_SENS + 1]
-    ok = advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, _SCALE_C, sens, buf[BUF_YDOT:BUF_YDOT + N_STATES],
+    ok = advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, _SCALE_C, sens, buf[BUF_YDOT:BUF_YDOT + 2 * N_STATES],
                             buf[BUF_WORK:])
-    buf[BUF_FORCE] = y[IP_L] * P[K_A1] - y[IP_B] * P[K_A2] - P[K_PA] * P[K_A3]
-    buf[BUF_SENS] = max(0.0, buf[BUF_SENS])
+    _buffer_outputs(buf, P)
     return ok
+
+
+@njit
+def predict_buffer(buf, trial, dt, x_end, v_end, nsub, P, tab):
+    """The step advance_buffer(buf, ...) would take, taken on trial (buf is left as it was): buf's
+    states, force, sensitivity and predictor history copied into trial, then advance_buffer on it. Its
+    workspace then records the step, which advance_from_prediction(buf, trial, ...) starts from."""
+    if trial.shape[0] < BUF_SIZE:
+        raise ValueError("predict_buffer: trial must hold integrate.BUF_SIZE floats")
+    for i in range(BUF_WORK):
+        trial[i] = buf[i]
+    return advance_buffer(trial, dt, x_end, v_end, nsub, P, tab)
+
+
+@njit
+def advance_from_prediction(buf, trial, dt, x_end, v_end, nsub, P, tab):
+    """advance_buffer(buf, dt, x_end, v_end, nsub, P, tab), warm-started from the step
+    predict_buffer(buf, trial, ...) took last from buf's present state over the same dt at a rate
+    near v_end (the fork coupling's predicted step): Newton starts at the prediction's end state
+    moved along its sensitivity, with its factored matrix, and converges by the same test, so the
+    step is advance_buffer's to the solver tolerance (NEWTON_TOL), at about a third of the cost.
+    At the predicted step's own travel and rate it is the prediction, copied (the same step,
+    bit for bit). Without such a prediction (another start state, dt or substep count, none
+    since) or where the warm Newton fails, it is advance_buffer itself. The prediction is spent
+    either way."""
+    if buf.shape[0] < BUF_SIZE or trial.shape[0] < BUF_SIZE:
+        raise ValueError("advance_from_prediction: buf and trial must hold integrate.BUF_SIZE floats")
+    wp = trial[BUF_WORK:]
+    rec = wp[_P_REC:_P_REC + len(REC)]
+    usable = rec[REC.done] != 0.0 and rec[REC.dt_s] == dt and rec[REC.substeps] == nsub
+    rec[REC.done] = 0.0
+    if usable:
+        y_start = wp[_P_Y0:_P_Y0 + N_STATES]
+        for i in range(N_STATES):
+            if y_start[i] != buf[i]:
+                usable = False
+    if usable and rec[REC.travel_m] == x_end and rec[REC.rate_m_s] == v_end:
+        for i in range(BUF_WORK):       # the predicted step is this step
+            buf[i] = trial[i]
+        return True
+    if usable and rec[REC.one_solve] != 0.0 and _warm_step(buf[:N_STATES], dt, x_end, v_end, P, tab, _SCALE_C,
+                                                           buf[BUF_SENS:BUF_SENS + 1],
+                                                           buf[BUF_YDOT:BUF_YDOT + 2 * N_STATES], wp):
+        _buffer_outputs(buf, P)
+        return True
+    return advance_buffer(buf, dt, x_end, v_end, nsub, P, tab)
 
 
 @njit
@@ -784,6 +916,7 @@ def run_force_sine(y, t0, t_eval, nsub, f0, omega, phase, P, tab, scale, out):
                     hh = min(h / (1 << level), h - done)
                     te = t + done + hh
                     f_m = f0 * math.sin(omega * te + phase)
+                    ws[_W_WARM] = 0.0
                     it = _be_solve(y, hh, False, f_m, 0.0, 0.0, P, tab, scale, z, w, 0.0, ydot, ws)
                     if it < 0 and use_pred:
                         use_pred = False

@@ -86,7 +86,8 @@ from numba import types
 from numba.experimental import structref
 
 from forksim.damper.auto import N_LOGGED, AutoTuningDamper, state_into
-from forksim.damper.integrate import BUF_FORCE, BUF_SENS, BUF_SIZE, BUF_WORK, advance_buffer
+from forksim.damper.integrate import (BUF_FORCE, BUF_SENS, advance_buffer, advance_from_prediction,
+                                      predict_buffer)
 from forksim.damper.model import N_STATES
 from forksim.damper.protocol import Damper, SensingDamper, Sensors
 from forksim.errors import DamperError, ForksimError, ParameterError, SimulationDiverged
@@ -145,8 +146,8 @@ class CompiledFork(structref.StructRefProxy):
             the seal friction's and the bumper's constants
     fstate  FSTATE layout: the coupling's own state (shared with its Python mode)
     law     the spring's packed constants (forksim.fork.springs.LAW)
-    buf, P, tab  the auto-tuning damper's live state and packed parameters (compiled_parts)
-    trial   (integrate.BUF_SIZE,) scratch: the damper's predicted step (advance_buffer on a copy of buf)
+    buf, trial, P, tab  the auto-tuning damper's live state, its predicted step (predict_buffer
+            on buf) and packed parameters (compiled_parts)
     advanced     (1,) int64: how many steps the damper has been advanced through (the
             coupling's own counter, shared with its Python mode)
 
@@ -201,9 +202,8 @@ def _prediction(fork, x, v):
     u = predicted_rate(v, fork.fstate[FSTATE.rate_prev_m_s])
     xh = min(max(x + u * dt, p[PARAM.range_lo_m]), p[PARAM.range_hi_m])
     if p[PARAM.stroke_lo_m] <= xh <= p[PARAM.stroke_hi_m] and math.isfinite(u):
-        for i in range(BUF_WORK):         # the step on a copy (AutoTuningDamper.predict's arithmetic)
-            fork.trial[i] = fork.buf[i]
-        if advance_buffer(fork.trial, dt, xh, u, int(p[PARAM.substeps]), fork.P, fork.tab):
+        # the step on a copy (AutoTuningDamper.predict's arithmetic); _advance starts from it
+        if predict_buffer(fork.buf, fork.trial, dt, xh, u, int(p[PARAM.substeps]), fork.P, fork.tab):
             return fork.trial[BUF_FORCE], fork.trial[BUF_SENS], u
     return fork.buf[BUF_FORCE], fork.buf[BUF_SENS], v
 
@@ -240,7 +240,8 @@ def _advance(fork, x, v):
     xd = min(max(x, p[PARAM.range_lo_m]), p[PARAM.range_hi_m])
     if not (p[PARAM.stroke_lo_m] <= xd <= p[PARAM.stroke_hi_m]):
         return TRAVEL_BAD
-    if not advance_buffer(fork.buf, p[PARAM.timestep_s], xd, v, int(p[PARAM.substeps]), fork.P, fork.tab):
+    if not advance_from_prediction(fork.buf, fork.trial, p[PARAM.timestep_s], xd, v, int(p[PARAM.substeps]),
+                                   fork.P, fork.tab):
         return NOT_CONVERGED
     return OK
 
@@ -291,10 +292,12 @@ def compile_fast_mode() -> None:
     fresh install's first ride can do in a second process while the first sets up
     (forksim.bike.ride.load_kernels)."""
     f1, f2, f3 = (types.Array(types.float64, k, "C") for k in (1, 2, 3))
-    advance_buffer.compile((f1, types.float64, types.float64, types.float64, types.int64, f1, f3))
+    f8, i8 = types.float64, types.int64
+    advance_buffer.compile((f1, f8, f8, f8, i8, f1, f3))
+    predict_buffer.compile((f1, f1, f8, f8, f8, i8, f1, f3))
+    advance_from_prediction.compile((f1, f1, f8, f8, f8, i8, f1, f3))
     state_into.compile((f1, f1, f3, f1))
     spring_law.compile((f1, types.float64))
-    f8 = types.float64
     bumper_law.compile((f8, f8, f8, f8))
     bumper_energy.compile((f8, f8, f8))
     spring_energy.compile((f1, f8))
@@ -617,14 +620,14 @@ class ForkCoupling:
             params[PARAM.qpos_adr], params[PARAM.dof_adr] = self.qpos_adr, self.dof
             if len(tuple(self.damper.state_names)) != N_LOGGED:
                 raise TypeError("AutoTuningDamper's state layout changed")
-            buf, P, tab, nsub, lo, hi = self.damper.compiled_parts()
+            buf, trial, P, tab, nsub, lo, hi = self.damper.compiled_parts()
             params[PARAM.substeps], params[PARAM.stroke_lo_m], params[PARAM.stroke_hi_m] = nsub, lo, hi
             params[PARAM.fast] = 1.0
             (params[PARAM.friction_coulomb_n], params[PARAM.friction_breakout_n],
              params[PARAM.friction_breakout_m_s]) = self._fr
             params[PARAM.bumper_engage_m], params[PARAM.bumper_linear_n_m], params[PARAM.bumper_cubic_n_m3] = self._bp
             self._compiled = _new_compiled_fork(params, np.array(self.spring.compiled_law()), buf, P, tab,
-                                                self._advanced, self._fstate, np.zeros(BUF_SIZE))
+                                                self._advanced, self._fstate, trial)
         return self._compiled
 
     def error(self, status: int, n: int) -> SimulationDiverged:
