@@ -4,8 +4,8 @@
 coordinates (the oil rows in the oil potential, see model.oil_potential) with the
 analytic Jacobian (`jacobian_analytic`; a grouped finite-difference one is kept as
 `_jacobian` for checking), simplified Newton (the matrix is reused while it converges
-fast), a predictor from the last step's rate, a backtracking line search, and step
-halving when Newton still fails. Convergence is measured in the states' natural scales
+fast), a predictor (the states extrapolated from the last steps), a backtracking line
+search, and step halving when Newton still fails. Convergence is measured in the states' natural scales
 (`model.STATE_SCALE`). It runs in one of two modes:
 
 - force mode (the paper scenario): the piston is a state driven by F_m; the Newton
@@ -28,6 +28,12 @@ buffer (`BUF_SIZE`). numba counts references to every array argument of every co
 that is not inlined (an atomic increment and decrement each); the small helpers of the
 Newton loop are therefore inlined (`inline="always"`), and the step's cost is measured in
 benchmarks/bench_damper.py (docs/damper.md).
+
+The fork coupling takes each step twice: predicted at an extrapolated rate on a copy of the
+buffer (`predict_buffer`), then for real from the same state (`advance_from_prediction`), whose
+Newton starts from the prediction (its end state moved along its sensitivity, its factored
+matrix) and converges by the same test: the same step to the solver tolerance, at about two
+thirds of a cold step's cost (docs/damper.md, "The fork's two steps a physics step").
 
 Backward Euler is L-stable, so the 20 kHz film/oil mode and the valve stops, which
 force classic RK4 below ~1e-5 s, are damped at any step; it is first order, so the

@@ -69,11 +69,10 @@ dampers (`forksim.damper.protocol.SensingDamper`) are sensed once per step befor
 coupling was made. For the auto-tuning damper on a built-in spring (exact types) the
 coupling also has a compiled mode, `compiled()`: the same arithmetic in compiled functions
 (`fork_step`) that the ride's compiled kernel calls, on the same arrays; the
-spring laws are forksim.fork.springs' own compiled ones, the damper step the damper's own
-(`advance_buffer`, what AutoTuningDamper.advance calls; its prediction is the same compiled
-step on a copy of the buffer, as AutoTuningDamper.predict takes it: one compiled damper step,
-so a fresh install compiles it once). tests/fork/test_coupling_modes.py
-checks the two modes array for array.
+spring laws are forksim.fork.springs' own compiled ones, the damper steps the damper's own
+(`predict_buffer` and `advance_from_prediction`, what AutoTuningDamper.predict and .advance call,
+on the damper's own buffers: the real step starts from the prediction, forksim.damper.integrate).
+tests/fork/test_coupling_modes.py checks the two modes array for array.
 """
 
 from __future__ import annotations
