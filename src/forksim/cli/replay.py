@@ -8,14 +8,35 @@ import sys
 
 import forksim.log
 from forksim import outputs
-from forksim.cli.common import Parser, integer, number
-from forksim.errors import LogError
+from forksim.cli.common import Parser, integer, number, only_with
+from forksim.errors import LogError, UsageError
 from forksim.replay import logged as _replay
 
 # Video bounds, chosen: 240 frames per second is the fastest common slow-motion camera rate (every
 # frame is a MuJoCo render); 3840 x 2160 is 4K UHD.
 MAX_FPS = 240.0
 MAX_WIDTH_PX, MAX_HEIGHT_PX = 3840, 2160
+#: The video flags' values when --video is given without them (they act only with --video).
+VIDEO_DEFAULTS = {"--fps": 30.0, "--width-px": 640, "--height-px": 360}
+#: The measured trace's flags' values when --against is given without them (they act only with it).
+AGAINST_DEFAULTS = {"--sensor-length-mm": None, "--sensor-resolution-bits": 12, "--measured-stroke-mm": None}
+
+
+def _even_px(hi: int):
+    """An argparse type for a video side [px]: an even integer in 16..hi (H.264's 4:2:0 colour
+    planes are half the picture on each side)."""
+    import argparse
+
+    parse = integer(16, hi, why="chosen: 4K UHD")
+
+    def even(text: str) -> int:
+        x = parse(text)
+        if x % 2:
+            raise argparse.ArgumentTypeError(f"must be even (the MP4's colour planes are half size), got {x}")
+        return x
+
+    even.__name__ = "integer"
+    return even
 
 
 def main(argv: list[str]) -> int:
@@ -25,11 +46,11 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--plot", metavar="DIR", help="write suspension telemetry PNGs into DIR")
     ap.add_argument("--video", metavar="FILE.mp4", help="render the ride from its logged poses to an MP4")
     ap.add_argument("--fps", type=number(gt=0.0, hi=MAX_FPS, why="chosen: a slow-motion camera's rate"),
-                    default=30.0, help=f"video frame rate [1/s], up to {MAX_FPS:g} (default 30)")
-    ap.add_argument("--width-px", type=integer(16, MAX_WIDTH_PX, why="chosen: 4K UHD"), default=640,
-                    help=f"video width [px], even, 16..{MAX_WIDTH_PX} (default 640)")
-    ap.add_argument("--height-px", type=integer(16, MAX_HEIGHT_PX, why="chosen: 4K UHD"), default=360,
-                    help=f"video height [px], even, 16..{MAX_HEIGHT_PX} (default 360)")
+                    help=f"video frame rate [1/s], up to {MAX_FPS:g} (default {VIDEO_DEFAULTS['--fps']:g})")
+    ap.add_argument("--width-px", type=_even_px(MAX_WIDTH_PX),
+                    help=f"video width [px], even, 16..{MAX_WIDTH_PX} (default {VIDEO_DEFAULTS['--width-px']})")
+    ap.add_argument("--height-px", type=_even_px(MAX_HEIGHT_PX),
+                    help=f"video height [px], even, 16..{MAX_HEIGHT_PX} (default {VIDEO_DEFAULTS['--height-px']})")
     ap.add_argument("--verify", action="store_true",
                     help="re-simulate from the specs stored in the log and compare telemetry channel by channel "
                          "(over the log's prefix if the ride ended early)")
@@ -40,7 +61,9 @@ def main(argv: list[str]) -> int:
     _add_sufni_arguments(ap)
     outputs.add_overwrite_flag(ap)
     args = ap.parse_args(argv)
-    _check_sufni_arguments(ap, args)
+    only_with(args, "--video", VIDEO_DEFAULTS)
+    only_with(args, "--against", AGAINST_DEFAULTS)
+    _check_sufni_arguments(args)
     read = [args.log, args.against]               # what this replay reads: no output may land there
     if args.plot:
         from forksim.replay.plots import AGAINST_FILE, FILES, SUFNI_FILES
@@ -120,44 +143,35 @@ def main(argv: list[str]) -> int:
 
 # --- Foxglove layout, Sufni's rules, measured against simulated ------------------------------------
 def _add_sufni_arguments(ap: argparse.ArgumentParser) -> None:
-    from forksim.replay.sufni import HIGH_SPEED_SPLIT_MM_S
+    from forksim.replay.sufni import HIGH_SPEED_SPLIT_MM_S, SPLIT_MAX_MM_S
 
     ap.add_argument("--foxglove-layout", metavar="PATH.json",
                     help="write a Foxglove layout for this log (3D, fork travel and rate, valve states, "
                          "rider accelerations, events)")
-    ap.add_argument("--high-speed-split-mm-s", type=float, default=HIGH_SPEED_SPLIT_MM_S,
+    ap.add_argument("--high-speed-split-mm-s", default=HIGH_SPEED_SPLIT_MM_S,
+                    type=number(gt=0.0, hi=SPLIT_MAX_MM_S, why="Sufni's own bound"),
                     help=f"low/high-speed boundary of the velocity histograms [mm/s] (default "
                          f"{HIGH_SPEED_SPLIT_MM_S:g}; Sufni's own default is 200)")
     g = ap.add_argument_group("measured against simulated")
     g.add_argument("--against", metavar="MEASURED",
                    help="a measured ride: Sufni SST v3 file (needs --sensor-length-mm) or CSV of time [s], "
                         "fork travel [mm]; prints the differences, draws against.png into --plot DIR")
-    g.add_argument("--sensor-length-mm", type=float, default=None,
+    g.add_argument("--sensor-length-mm", type=number(gt=0.0),
                    help="the SST file's linear fork sensor length [mm]")
-    g.add_argument("--sensor-resolution-bits", type=int, default=12,
-                   help="the SST file's sensor resolution [bits] (default 12)")
-    g.add_argument("--measured-stroke-mm", type=float, default=None,
+    g.add_argument("--sensor-resolution-bits", type=integer(1, 16, why="an SST sample is 16 bits"),
+                   help=f"the SST file's sensor resolution [bits] (default "
+                        f"{AGAINST_DEFAULTS['--sensor-resolution-bits']})")
+    g.add_argument("--measured-stroke-mm", type=number(gt=0.0),
                    help="the measured fork's stroke [mm], for Sufni's bottom-out rule (default: the log's travel)")
 
 
-def _check_sufni_arguments(ap: argparse.ArgumentParser, args) -> None:
-    from forksim.replay.sufni import SPLIT_MAX_MM_S
-
-    import math
-
-    if not (math.isfinite(args.high_speed_split_mm_s) and 0 < args.high_speed_split_mm_s <= SPLIT_MAX_MM_S):
-        ap.error(f"--high-speed-split-mm-s must be in (0, {SPLIT_MAX_MM_S:g}], got {args.high_speed_split_mm_s:g}")
-    for flag in ("sensor_length_mm", "measured_stroke_mm"):
-        value = getattr(args, flag)
-        if value is not None and not (math.isfinite(value) and value > 0):
-            ap.error(f"--{flag.replace('_', '-')} must be > 0, got {value:g}")
-    if not 1 <= args.sensor_resolution_bits <= 16:
-        ap.error(f"--sensor-resolution-bits must be 1..16, got {args.sensor_resolution_bits}")
+def _check_sufni_arguments(args) -> None:
+    """What the flags' types cannot see alone: an SST file needs its sensor's length."""
     if args.against and os.path.exists(args.against):
         from forksim.replay.against import is_sst
 
         if is_sst(args.against) and args.sensor_length_mm is None:
-            ap.error(f"--against {args.against} is an SST file: give its sensor with --sensor-length-mm")
+            raise UsageError(f"{args.against} is an SST file: give its sensor with --sensor-length-mm", "--against")
 
 
 def _read_measured(args):
