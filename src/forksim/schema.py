@@ -22,10 +22,12 @@ nested file) and TOML is written with tomli-w (`dumps_toml`).
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import difflib
 import math
 import pathlib
+import re
 import tomllib
 from dataclasses import dataclass
 from typing import Any
@@ -265,10 +267,63 @@ def loads_toml(text: str, *, error: type[InputError], source: str) -> dict[str, 
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
+        try:
+            duplicate = _duplicate_key(text, str(exc))
+        except (tomllib.TOMLDecodeError, ValueError, SyntaxError):   # a key this reading misses
+            duplicate = None
+        if duplicate is not None:
+            key, line = duplicate
+            raise error(source=source, key=key, problem=f"given twice (the second time at line {line}); TOML "
+                                                        f"allows each key and table once") from None
         raise error(source=source, key="(syntax)", problem=f"invalid TOML: {exc}") from None
     except RecursionError:  # tomllib parses nested arrays and tables recursively
         raise error(source=source, key="(syntax)", problem="arrays or tables nested too deeply to be a "
                                                           "configuration") from None
+
+
+#: tomllib's messages for a key or table given twice (Python 3.11-3.13; they name no key, or not
+#: in dotted form) and where they stand: "(at line L, column C)".
+_TWICE = re.compile(r"^(?:Cannot overwrite a value|Cannot declare \((?P<declared>.*)\) twice|"
+                    r"Duplicate inline table key '(?P<inline>[^']*)') \(at line (?P<line>\d+), column \d+\)$")
+_KEY_PART = r"""(?:[A-Za-z0-9_-]+|"(?:[^"\\]|\\.)*"|'[^']*')"""
+_KEY = rf"{_KEY_PART}(?:\s*\.\s*{_KEY_PART})*"
+_HEADER = re.compile(rf"^\s*\[\[?\s*(?P<key>{_KEY})\s*\]\]?")
+_ASSIGNED = re.compile(rf"^\s*(?P<key>{_KEY})\s*=")
+
+
+def _dotted(key_text: str) -> list[str]:
+    """A TOML key as written (bare, quoted, dotted) as its parts, read by tomllib itself."""
+    parts, table = [], tomllib.loads(f"{key_text} = 0")
+    while isinstance(table, dict):
+        (name, table), = table.items()
+        parts.append(name)
+    return parts
+
+
+def _duplicate_key(text: str, message: str) -> tuple[str, int] | None:
+    """(the dotted key, its line) when tomllib refused `text` for a key or table given twice."""
+    m = _TWICE.match(message)
+    if m is None:
+        return None
+    line_no = int(m["line"])
+    if m["declared"] is not None:                       # a [table] declared twice: tomllib names it
+        return ".".join(ast.literal_eval(f"({m['declared']})")), line_no
+    lines = text.splitlines()
+    line = lines[line_no - 1] if 0 < line_no <= len(lines) else ""
+    header = _HEADER.match(line)
+    if header is not None:                              # [a.b] where a.b is already a value
+        return ".".join(_dotted(header["key"])), line_no
+    assigned = _ASSIGNED.match(line)
+    if assigned is None:
+        return None
+    table: list[str] = []                               # the [table] the line is in
+    for above in reversed(lines[:line_no - 1]):
+        h = _HEADER.match(above)
+        if h is not None:
+            table = _dotted(h["key"])
+            break
+    inline = [m["inline"]] if m["inline"] is not None else []
+    return ".".join([*table, *_dotted(assigned["key"]), *inline]), line_no
 
 
 def read_toml(path: str | pathlib.Path, *, error: type[InputError], what: str = "TOML file") -> dict[str, Any]:
