@@ -44,7 +44,7 @@ def test_file_and_folder_mix_ups_and_unwritable_places(tmp_path):
     with pytest.raises(OutputError, match="is a folder; give a file path"):
         outputs.output_file(tmp_path)
     for where in ("/proc/forksim-x/y", "/sys/y"):
-        with pytest.raises(OutputError, match="cannot write in"):
+        with pytest.raises(OutputError, match="cannot create"):
             outputs.output_file(where)
     assert not list(tmp_path.glob(".forksim-probe-*"))
 

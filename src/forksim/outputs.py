@@ -70,17 +70,24 @@ def _writable_folder(folder: pathlib.Path, shown: str) -> None:
             break
     try:
         folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:      # the OS names the folder it refused: `folder` or one of its parents
+        raise OutputError(shown, f"cannot create the folder {exc.filename or folder}: "
+                                 f"{exc.strerror or exc}") from None
+    try:
         fd, probe = tempfile.mkstemp(prefix=".forksim-probe-", dir=folder)
         os.close(fd)
         os.unlink(probe)
-    except OSError as exc:
-        raise OutputError(shown, f"cannot write in {folder}: {exc.strerror or exc}") from None
+    except OSError as exc:      # the probe's own name means nothing to the user: its folder does
+        raise OutputError(shown, f"cannot create a file in {folder}: {exc.strerror or exc}") from None
 
 
 def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
-                flag: str | None = None, replace: bool = False) -> pathlib.Path:
+                flag: str | None = None, replace: bool = False, suffixes: Iterable[str] = (),
+                what: str = "file") -> pathlib.Path:
     """A file the verb is about to write, checked (module docstring); its folder exists after.
-    An existing file is refused unless `replace` (the verb's --overwrite)."""
+    An existing file is refused unless `replace` (the verb's --overwrite). `suffixes`: the names
+    the file's format is known by (".toml"); another is refused as usage (UsageError, exit 2: a
+    params file named .json would hold TOML), after the path's own checks."""
     p = pathlib.Path(path)
     shown = f"{flag} {p}" if flag else str(p)
     for src in _inputs(inputs):
@@ -91,7 +98,14 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
     if not replace and (p.exists() or p.is_symlink()):
         raise OutputError(shown, f"exists; give {OVERWRITE_FLAG} to replace it, or choose another path")
     _writable_folder(p.parent if str(p.parent) else pathlib.Path("."), shown)
+    known = tuple(suffixes)
+    if known and p.suffix.lower() not in known:
+        raise UsageError(f"'{path}': a {what}'s name ends in {_one_of(known)}", flag)
     return p
+
+
+def _one_of(suffixes: tuple[str, ...]) -> str:
+    return suffixes[0] if len(suffixes) == 1 else f"one of {', '.join(suffixes)}"
 
 
 def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
@@ -172,12 +186,8 @@ def figure_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
                 flag: str | None = None, replace: bool = False) -> pathlib.Path:
     """`output_file` for a figure, whose name must end in a type matplotlib writes (checked before
     any work: the type is the name's suffix)."""
-    kind = pathlib.Path(path).suffix.lstrip(".").lower()
-    if kind not in figure_formats():
-        output_file(path, inputs=inputs, flag=flag, replace=replace)   # a path that cannot be written says so first
-        raise UsageError(f"'{path}': a figure's name ends in one of "
-                         f"{', '.join('.' + f for f in figure_formats())}", flag)
-    return output_file(path, inputs=inputs, flag=flag, replace=replace)
+    return output_file(path, inputs=inputs, flag=flag, replace=replace, what="figure",
+                       suffixes=tuple("." + f for f in figure_formats()))
 
 
 def add_overwrite_flag(parser) -> None:

@@ -86,7 +86,7 @@ def test_a_parent_path_that_is_a_file_is_one_line(files, oracle, argv):
 @pytest.mark.parametrize("where", ["/proc/forksim-test/x.toml", "/sys/forksim-test.toml", "/proc/x.toml"])
 def test_an_unwritable_folder_is_one_line(files, oracle, where):
     # read-only system paths, not chmod: CI runs as root, which chmod does not stop
-    oracle(["params", "--out", where], 1, f"--out {where}", "cannot write in")
+    oracle(["params", "--out", where], 1, f"--out {where}", "cannot create")
 
 
 # ---- files that are not UTF-8 TOML/CSV -------------------------------------------------------------
@@ -247,7 +247,7 @@ def test_outputs_onto_shipped_presets_and_models_are_refused(files, oracle, monk
 
 
 @pytest.mark.parametrize("argv", [
-    ["params", "--set", "bike", "--out", "{f}"],
+    ["params", "--set", "bike", "--out", "{f}.toml"],
     ["paper", "--csv", "{f}", "--out", "{d}"],
     ["terrain", "flat", "--plot", "{f}.png"],
 ])
@@ -255,15 +255,15 @@ def test_an_existing_output_file_is_refused_without_overwrite(tmp_path, capsys, 
     from forksim.cli.main import main as cli
 
     target = tmp_path / "mine"
-    for path in (target, tmp_path / "mine.png"):
+    for path in (target, tmp_path / "mine.png", tmp_path / "mine.toml"):
         path.write_bytes(b"a file the user had")
     args = [a.format(f=target, d=tmp_path / "out") for a in argv]
     assert cli(args) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "exists; give --overwrite" in err[0] and "mine" in err[0]
-    assert target.read_bytes() == b"a file the user had" == (tmp_path / "mine.png").read_bytes()
+    assert {p.read_bytes() for p in tmp_path.glob("mine*")} == {b"a file the user had"}
     assert cli([*args, "--overwrite"]) == 0                                 # and replaced when asked
-    written = tmp_path / ("mine.png" if args[0] == "terrain" else "mine")
+    written = tmp_path / {"terrain": "mine.png", "params": "mine.toml"}.get(args[0], "mine")
     assert written.read_bytes() != b"a file the user had"
 
 

@@ -16,7 +16,9 @@ from faults_oracle import Expect, Job, attempt, judge, run_jobs, snapshot, write
 from forksim.damper.params import BIKE, dump_params
 
 CLS = "bad paths"
-LONG = "x" * 300 + ".out"      # past NAME_MAX (255)
+LONG = "x" * 300 + "{ext}"      # past NAME_MAX (255)
+#: The outputs whose name must end in their format's suffix (else usage, exit 2, not a path problem).
+SUFFIX = {"params --out": ".toml", "calibrate --out": ".toml"}
 
 
 def _outputs(log: str):
@@ -44,8 +46,8 @@ def _outputs(log: str):
 
 PLACES = {
     "under a file": ("afile/sub/{name}", "afile is a file"),
-    "in /proc": ("/proc/forksim-faults/{name}", "cannot write in"),
-    "in /sys": ("/sys/forksim-faults/{name}", "cannot write in"),
+    "in /proc": ("/proc/forksim-faults/{name}", "cannot create the folder /proc/forksim-faults"),
+    "in /sys": ("/sys/forksim-faults/{name}", "cannot create the folder /sys/forksim-faults"),
     "name too long": (LONG, None),
 }
 
@@ -53,11 +55,12 @@ PLACES = {
 def _cases():
     out = []
     for label, argv, is_dir, inputs in _outputs("ride.mcap"):
-        name = "out" if is_dir else ("x.png" if "plot" in label or "video" in label else "x.out")
+        ext = SUFFIX.get(label, ".out")
+        name = "out" if is_dir else ("x.png" if "plot" in label or "video" in label else "x" + ext)
         for place, (path, needle) in PLACES.items():
             if place == "name too long" and label in ("replay --video",):
                 continue
-            out.append((f"{label} {place}", argv, path.format(name=name), needle))
+            out.append((f"{label} {place}", argv, path.format(name=name, ext=ext), needle))
         if is_dir:
             out.append((f"{label} at a file", argv, "afile", "is a file"))
         else:

@@ -31,7 +31,7 @@ def main(argv: list[str]) -> int:
                     help=f"largest relative residual on any target (default {DEFAULT_TOLERANCE:g})")
     ap.add_argument("--force", action="store_true",
                     help="write the params even if the fit did not converge or misses its targets")
-    ap.add_argument("--out", default="logs/calibrate/params.toml", metavar="FILE",
+    ap.add_argument("--out", default="logs/calibrate/params.toml", metavar="FILE.toml",
                     help="where the fitted params TOML goes (default logs/calibrate/params.toml)")
     ap.add_argument("--json", action="store_true", help="print the fit summary as JSON")
     outputs.add_overwrite_flag(ap)
@@ -41,13 +41,14 @@ def main(argv: list[str]) -> int:
     with resolving("--set"):
         start = get_params_set(a.set or ("bike" if a.dyno else "paper"))
     set_file = a.set if a.set and pathlib.Path(a.set).is_file() else None
-    out = outputs.output_file(a.out, inputs=[a.dyno, set_file], flag="--out", replace=a.overwrite)
+    out = outputs.output_file(a.out, inputs=[a.dyno, set_file], flag="--out", replace=a.overwrite,
+                              suffixes=(".toml",), what="params file")
     kw = {} if a.max_evaluations is None else {"max_evaluations": a.max_evaluations}
     if a.dyno:
         v, f = read_dyno_csv(a.dyno, columns)     # checked before any evaluation runs
     from tqdm import tqdm
 
-    with tqdm(desc="calibrate", unit="run", file=sys.stderr, disable=None) as bar:
+    with tqdm(desc="calibrate", unit="run", file=sys.stderr, disable=None, leave=False) as bar:
         res = fit_dyno(start, v, f, progress=bar, **kw) if a.dyno else fit_paper(start, progress=bar, **kw)
     problem = res.problem(a.tolerance)
     summary = {**res.summary(), "tolerance": a.tolerance, "problem": problem,

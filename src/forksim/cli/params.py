@@ -14,7 +14,7 @@ def main(argv: list[str]) -> int:
     ap = Parser(prog="forksim params", description=__doc__.splitlines()[0])
     ap.add_argument("--set", default="paper",
                     help="paper, bike, paper-onset, bike-onset, or a params TOML path (default paper)")
-    ap.add_argument("--out", metavar="FILE", help="write the TOML here instead of printing it")
+    ap.add_argument("--out", metavar="FILE.toml", help="write the TOML here instead of printing it")
     outputs.add_overwrite_flag(ap)
     a = ap.parse_args(argv)
     with resolving("--set"):
@@ -26,7 +26,8 @@ def main(argv: list[str]) -> int:
         text = dump_params(get_params_set(a.set))
     if a.out:
         source = a.set if pathlib.Path(a.set).is_file() else None
-        p = outputs.output_file(a.out, inputs=[source], flag="--out", replace=a.overwrite)
+        p = outputs.output_file(a.out, inputs=[source], flag="--out", replace=a.overwrite,
+                                suffixes=(".toml",), what="params file")   # what --params and --set read
         outputs.write_text(p, text)
         print(f"wrote {p}", file=sys.stderr)
     else:
