@@ -124,7 +124,8 @@ def run_sensitivity(base, scens: Sequence, *, inputs: Sequence[SensitivityInput]
     executor = make_executor(workers, dask_address, client)
     t0 = time.perf_counter()
     records: dict[tuple, Any] = {}
-    bar = tqdm(total=len(tasks), desc="sensitivity", unit="ride", file=sys.stderr, disable=not progress)
+    bar = tqdm(total=len(tasks), desc="sensitivity", unit="ride", file=sys.stderr, disable=not progress,
+               leave=False)
     try:
         for key, rec in executor.run(tasks):
             records[key] = rec

@@ -256,7 +256,7 @@ def run_suite(scens: Sequence[Scenario], dampers: Sequence[str], seeds: Sequence
     records: dict[tuple[str, str, int], RunRecord] = {}
     curves: dict[str, Any] = {}
     dyno_errors: dict[str, str] = {}
-    bar = tqdm(total=len(tasks), desc="compare", unit="task", file=sys.stderr, disable=not progress)
+    bar = tqdm(total=len(tasks), desc="compare", unit="task", file=sys.stderr, disable=not progress, leave=False)
     try:
         for key, result in executor.run(tasks):
             if key[0] == "ride":

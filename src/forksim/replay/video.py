@@ -262,8 +262,10 @@ def render_video(log, out_path, *, fps: float = 30.0, width_px: int = 640, heigh
     try:
         writer = _ffmpeg_writer(out, width_px, height_px, fps)
         try:
-            for t in tqdm(times, desc="render", unit="frame", file=sys.stderr, disable=not progress):
-                writer.send(np.ascontiguousarray(scene.frame(float(t))).tobytes())
+            with tqdm(times, desc="render", unit="frame", file=sys.stderr, disable=not progress,
+                      leave=False) as frames:     # erased when closed, however the loop ends
+                for t in frames:
+                    writer.send(np.ascontiguousarray(scene.frame(float(t))).tobytes())
         finally:
             writer.close()
     finally:

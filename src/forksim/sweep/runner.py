@@ -78,7 +78,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, cache_dir: str | o
         from tqdm import tqdm
 
         bar = tqdm(total=len(unique), initial=n_cached, desc=f"sweep {spec.name}", unit="case", file=sys.stderr,
-                   disable=not progress, smoothing=0.1)
+                   disable=not progress, smoothing=0.1, leave=False)
         try:
             for h, r in executor.run((c.hash, evaluate_case, (spec.evaluator, c.config)) for c in todo):
                 results[h] = r

@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
+import sys
 from typing import Callable
 
 import mujoco
@@ -122,13 +123,14 @@ def sweep(model_path: str | pathlib.Path | None = None, speeds_m_s: np.ndarray |
     params = bs.whipple_params_from_model(first)
     ref = whipple.matrices(params)
     modes: dict[str, list[bs.LateralModes]] = {name: [] for name in lins}
-    bar = tqdm(total=len(speeds) * len(lins), desc="linearizing", unit="speed",
-               disable=not progress, file=None)
-    for name, lin in lins.items():
-        for v in speeds:
-            modes[name].append(lin.lateral_modes(float(v)))
-            bar.update()
-    bar.close()
+    # closed and erased however the loop ends: an interrupt's one stderr line must not follow a
+    # half-drawn bar (leave=False, as the ride's)
+    with tqdm(total=len(speeds) * len(lins), desc="linearizing", unit="speed", disable=not progress,
+              file=sys.stderr, leave=False) as bar:
+        for name, lin in lins.items():
+            for v in speeds:
+                modes[name].append(lin.lateral_modes(float(v)))
+                bar.update()
     stable: dict[str, tuple[float, float] | None] = {"reference": whipple.self_stable_range(
         ref, v_max_m_s=float(max(speeds.max(), 1e-3)))}
     for name, lin in lins.items():
