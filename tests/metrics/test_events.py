@@ -163,6 +163,55 @@ def test_the_summary_reports_the_motion_rule_beside_the_valve_flag():
     tel["/fork"]["force_n"] = np.zeros(n)
     tel["/bike"] = {"t_s": tel["/fork"]["t_s"], "x_m": np.zeros(n), "y_m": np.zeros(n), "lean_rad": np.zeros(n)}
     s = summarize(tel, {"travel_m": 0.12, "terrain": "flat", "fork": "linear", "seed": 0})
-    # still, then moving at 0.1 m/s: locked from the window on until the motion has gone BAND
-    assert s["locked_fraction"] == pytest.approx((n // 2 + (BAND / 0.1 - W) / DT) / n, abs=2 / n)
+    # still, then moving at 0.1 m/s: locked from the window on until the motion has gone BAND, a
+    # share of the samples the rule judges (all but the first window's)
+    judged = n - W / DT
+    assert s["locked_fraction"] == pytest.approx((n // 2 + (BAND / 0.1 - W) / DT) / judged, abs=2 / n)
     assert s["locked_out_fraction"] == pytest.approx(800 / n)                 # the valve flag: its own figure
+
+
+@pytest.mark.parametrize("duration_s", [0.5, 3.0, 60.0])
+def test_a_fork_that_never_moved_reads_locked_all_the_time_whatever_the_ride_s_length(duration_s):
+    # a rigid fork on a 3 s ride read 95 %: the share divided by every sample, the first window's too,
+    # which the rule cannot judge; counted over the samples it judges, a still fork is 100 % locked
+    t = np.arange(0.0, duration_s, DT)
+    still = np.full_like(t, 0.03)
+    assert ev.locked_fraction(t, still) == 1.0
+    assert np.count_nonzero(ev.judged(t)) == t.size - round(W / DT)
+    assert ev.locked_fraction(t, 0.03 + 0.1 * t) == 0.0            # moving at 100 mm/s throughout
+
+
+def test_no_share_locked_for_a_record_shorter_than_the_window():
+    t = np.arange(0.0, 0.9 * W, DT)
+    assert not ev.judged(t).any()
+    assert ev.locked_fraction(t, np.full_like(t, 0.03)) is None
+    assert ev.locked_fraction(np.zeros(0), np.zeros(0)) is None
+
+
+def test_the_share_locked_is_the_judged_samples_locked_on_a_measured_record_of_uneven_spacing():
+    # an independent count: for each sample with W of record behind it, the travel's range over
+    # the samples of [t - W, t], by a plain loop
+    rng = np.random.default_rng(3)
+    t = np.cumsum(rng.uniform(0.5e-3, 1.5e-3, 3000))
+    x = 0.03 + np.where(np.sin(2 * np.pi * 0.7 * t) > 0, 0.0, 0.02 * np.sin(2 * np.pi * 3 * t))
+    locked = judged = 0
+    for k in range(t.size):
+        if t[k] - t[0] < W - 1e-9:
+            continue
+        judged += 1
+        window = x[(t >= t[k] - W - 1e-9) & (t <= t[k])]
+        locked += window.max() - window.min() < BAND
+    assert ev.locked_fraction(t, x) == pytest.approx(locked / judged, abs=1e-12)
+
+
+def test_the_summary_reads_a_still_fork_on_a_3_s_ride_as_locked_all_the_time():
+    from forksim.metrics.summary import summarize
+
+    n = 3000
+    t = np.arange(n) * DT
+    tel = {"/fork": {"t_s": t, "travel_m": np.full(n, 0.03), "force_n": np.full(n, 600.0)},
+           "/bike": {"t_s": t, "x_m": 5.0 * t, "y_m": np.zeros(n), "lean_rad": np.zeros(n)}}
+    s = summarize(tel, {"travel_m": 0.12, "terrain": "flat", "fork": "rigid", "seed": 0, "dt_s": DT})
+    assert s["locked_fraction"] == 1.0          # was 0.95: the first 150 ms counted as moving
+    short = {k: {f: v[:100] for f, v in c.items()} for k, c in tel.items()}
+    assert summarize(short, {"travel_m": 0.12, "dt_s": DT})["locked_fraction"] is None

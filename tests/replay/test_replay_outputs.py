@@ -72,6 +72,7 @@ def test_video_renders_every_frame_of_the_logged_poses(ride_log, tmp_path):
 def test_the_traces_shade_the_spans_the_summary_counts_as_locked_out(default_ride_log, tmp_path, monkeypatch):
     # the shading is the one rule applied to the fork's travel: its spans add up to the summary's
     # locked-out share (it was once given the shaft velocity)
+    from forksim.metrics import events
     from forksim.replay import logged, plots
 
     shaded = []
@@ -84,4 +85,5 @@ def test_the_traces_shade_the_spans_the_summary_counts_as_locked_out(default_rid
     shaded_s = sum(b - a + dt for a, b in spans)
     locked = logged.summary(log)["locked_fraction"]
     assert 0.2 < locked < 0.98                          # the trail: still much of the time, not always
-    assert shaded_s / (t.size * dt) == pytest.approx(locked, abs=2 * dt / (t.size * dt))
+    judged_s = (t.size - round(events.LOCKED_MIN_S / dt)) * dt   # the share is of the samples the rule judges
+    assert shaded_s / judged_s == pytest.approx(locked, abs=2 * dt / judged_s)

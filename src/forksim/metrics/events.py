@@ -19,7 +19,9 @@ Rules (the physics behind them, `docs/compare.md`):
   of `LOCKED_BAND_M` over the past `LOCKED_MIN_S` (`locked_out`): its mean rate over any part of
   that time under `LOCKED_RATE_M_S`. This, not a valve flag, is what "locked" means in the
   summary, the comparison and the plots; the valve flags stay their own figures (a valve can be
-  shut while the fork still moves through its bleed or blow-off).
+  shut while the fork still moves through its bleed or blow-off). The first `LOCKED_MIN_S` of a
+  record has no whole window behind it and is not judged; the summary's share
+  (`locked_fraction`) is of the samples that are.
 - diverged, end of course, interrupted: how a ride ended, stamped when it did.
 
 `EventDetector` applies the rules to rows as a ride produces them, carrying its state from one
@@ -166,15 +168,34 @@ def locked_out(t_s, travel_m) -> np.ndarray:
     if x.shape != t.shape or t.ndim != 1:
         raise ParameterError(f"locked_out: t_s and travel_m must be 1-D of one length, got {t.shape} and {x.shape}")
     out = np.zeros(x.shape, dtype=bool)
-    tol = 1e-9                                   # a log's times are whole nanoseconds
-    full = t - t[0] >= LOCKED_MIN_S - tol if t.size else out
+    full = judged(t)
     if not np.any(full):
         return out
     i = np.flatnonzero(full)
-    start = np.searchsorted(t, t[i] - LOCKED_MIN_S - tol, side="left")
+    start = np.searchsorted(t, t[i] - LOCKED_MIN_S - _T_TOL_S, side="left")
     hi, lo = _window_extremes(x, start, i)
     out[i] = hi - lo < LOCKED_BAND_M
     return out
+
+
+#: Times closer than this are one instant (a log's times are whole nanoseconds).
+_T_TOL_S = 1e-9
+
+
+def judged(t_s) -> np.ndarray:
+    """Per sample: `locked_out` can judge it, i.e. a whole LOCKED_MIN_S of the record lies behind
+    it (t - t[0] >= LOCKED_MIN_S); the samples before are neither locked nor moving."""
+    t = np.asarray(t_s, dtype=float)
+    return t - t[0] >= LOCKED_MIN_S - _T_TOL_S if t.size else np.zeros(t.shape, dtype=bool)
+
+
+def locked_fraction(t_s, travel_m) -> float | None:
+    """The share of the samples `locked_out` judges (`judged`) in which the fork was locked out:
+    the ride summary's "locked out". A fork that never moved reads 1 whatever the ride's length
+    (over all samples a 3 s rigid ride read 0.95: its first LOCKED_MIN_S cannot count). None for a
+    record shorter than LOCKED_MIN_S, where no sample is judged."""
+    n = int(np.count_nonzero(judged(t_s)))
+    return float(np.count_nonzero(locked_out(t_s, travel_m)) / n) if n else None
 
 
 def _window_extremes(x: np.ndarray, start: np.ndarray, stop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

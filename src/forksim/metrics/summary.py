@@ -54,8 +54,7 @@ def summarize(telemetry: Mapping[str, Mapping[str, np.ndarray]], config: Mapping
         "bottom_outs": ev.bottom_outs(ft, travel_m),
         "top_outs": int(ev.top_out_starts(ft).size),
         "peak_fork_force_n": float(ff.max()) if ff.size else 0.0,
-        "locked_fraction": (float(np.mean(ev.locked_out(fork["t_s"], fork["travel_m"])))
-                            if ft.size > 1 else 0.0),
+        "locked_fraction": ev.locked_fraction(fork["t_s"], ft),   # of the samples the rule judges
     }
     tire = telemetry.get("/tire")
     if tire is not None:
