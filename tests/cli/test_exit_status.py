@@ -121,3 +121,35 @@ def test_a_signal_after_the_verb_finished_keeps_its_exit_status(tmp_path, sig):
                           timeout=120, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert proc.returncode == 0 and proc.stderr == "", (proc.returncode, proc.stderr)
     assert proc.stdout.startswith("forksim ")
+
+
+def _as_a_terminal_shows(err: str) -> list[str]:
+    """stderr's lines as a terminal leaves them: each line's text after its last carriage return
+    (a progress bar redraws its line with them), blank ones dropped."""
+    return [shown for line in err.split("\n") if (shown := line.rsplit("\r", 1)[-1]).strip()]
+
+
+def test_an_interrupt_mid_progress_bar_leaves_only_the_one_line(tmp_path):
+    # validate's bar was left half-drawn: "forksim validate: interrupted" landed at its end, and the
+    # bar was drawn again after it (closed only when the interpreter collected it)
+    import re
+
+    env = {k: v for k, v in os.environ.items() if k != "TQDM_DISABLE"}
+    proc = subprocess.Popen([*FORKSIM, "validate", "bicycle", "--speeds-m-s", "0:10:0.05", "--push-speeds-m-s", ""],
+                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    err = b""
+    try:
+        deadline = time.monotonic() + 120
+        while not re.search(rb"linearizing: +\d+%.*\| *[1-9]\d*/\d+", err) and time.monotonic() < deadline:
+            chunk = os.read(proc.stderr.fileno(), 4096)
+            if not chunk:
+                break
+            err += chunk
+        assert proc.poll() is None, err.decode()
+        proc.send_signal(signal.SIGINT)
+        err += proc.communicate(timeout=60)[1]
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err.decode()
+    assert _as_a_terminal_shows(err.decode()) == ["forksim validate: interrupted"], err.decode()[-600:]
