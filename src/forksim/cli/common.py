@@ -134,8 +134,9 @@ def check_fork(spec: str) -> None:
     """A --fork / --damper value the command line accepts: a built-in damper, a shipped tuned set
     (`linear-tuned`) or 'package.module:Class' naming a class or factory that exists; else the
     one-line error, listing the tuned sets too, that `resolving` makes usage (exit 2): the value
-    names nothing. What the named module or class then does wrong (it raises on import, its damper
-    breaks the protocol) is that file's content: the registry reports it at run time (exit 1)."""
+    names nothing. What the named module or class then does wrong is that file's content, run time
+    (exit 1): a module that fails while importing is reported here, a damper that breaks the
+    protocol by the registry when it is built."""
     from forksim.compare.dampers import base_damper, is_tuned
     from forksim.compare.tuned import shipped_names
     from forksim.errors import ParameterError
