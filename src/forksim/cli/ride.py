@@ -114,7 +114,12 @@ def _format(summary: dict, log_path: str | None) -> str:
     if "rim_strikes" in s:
         lines.append(f"  rim strikes     {s['rim_strikes']:8d}")
     lk = s.get("locked_fraction")
-    lines.append(f"  {'locked out':<15} {'n/a' if lk is None else f'{100 * lk:7.1f} % of the time'} (fork did not move)")
+    if lk is None:      # no sample has the rule's whole window behind it
+        from forksim.metrics.events import LOCKED_MIN_S
+
+        lines.append(f"  {'locked out':<15} n/a (a ride shorter than the rule's {LOCKED_MIN_S * 1e3:.0f} ms window)")
+    else:
+        lines.append(f"  {'locked out':<15} {100 * lk:7.1f} % of the time (fork did not move)")
     for key, label in (("locked_out_fraction", "lockout valve"), ("qr_open_fraction", "QR valve open")):
         v = s.get(key)
         lines.append(f"  {label:<15} {'n/a' if v is None else f'{100 * v:7.1f} % of the time'}")
