@@ -45,9 +45,9 @@ def test_a_small_real_comparison_end_to_end(tmp_path, capsys):
 def test_an_unknown_damper_is_refused_before_any_ride(capsys):
     rc = cli.main(["compare", "--scenario", "edge-5cm-6ms", "--damper", "no.such.module:Damper",
                    "--no-dyno", "--workers", "1", "--out", "/nonexistent-not-written"])
-    assert rc == 1
+    assert rc == 2                  # the flag's value names no module: usage
     err = capsys.readouterr().err.strip().splitlines()[-1]
-    assert "cannot import module 'no.such.module'" in err
+    assert "--damper: damper 'no.such.module:Damper': no module 'no.such.module' to import" in err
 
 
 def test_a_scenario_file_is_read_and_a_bad_one_is_a_run_time_error(tmp_path, capsys):
