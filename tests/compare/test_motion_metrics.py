@@ -46,7 +46,9 @@ def test_locked_out_is_motion_for_every_fork_and_the_valve_flag_its_own_figure()
     # so the bob is never locked)
     w = 2 * np.pi * 2.8
     run_on_s = np.arccos(1.0 - ev.LOCKED_BAND_M * w / 0.08) / w
-    assert m["locked_pct"] == pytest.approx(100 * (3000 + (run_on_s - ev.LOCKED_MIN_S) / DT) / n, abs=0.05)
+    # over the samples the rule judges: all but the first LOCKED_MIN_S (the ride summary's share)
+    locked = 3000 + (run_on_s - ev.LOCKED_MIN_S) / DT
+    assert m["locked_pct"] == pytest.approx(100 * locked / (n - ev.LOCKED_MIN_S / DT), abs=0.05)
     assert m["lock_valve_pct"] == pytest.approx(100.0)
     passive, _ = ride_metrics(Window(_signals(travel, rate), pedalling=False))   # no valve: same rule
     assert passive["locked_pct"] == m["locked_pct"] and passive["lock_valve_pct"] is None

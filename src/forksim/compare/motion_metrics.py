@@ -1,7 +1,8 @@
 """What the fork's motion says (registered metrics): locked out, and ride height while pedalling.
 
 - `locked_pct`: the share of the window in which the fork was locked out, i.e. did not move
-  (forksim.metrics.events.locked_out: its travel within 1 mm over the past 100 ms), for every
+  (forksim.metrics.events.locked_fraction, the ride summary's figure: its travel within
+  LOCKED_BAND_M over the past LOCKED_MIN_S, over the samples the rule can judge), for every
   fork alike, whatever its valves say. The valve states stay their own figures
   (`lock_valve_pct`, `qr_open_pct`, forksim.compare.metrics). Reported, not judged: locking is
   good for pedalling and bad on a hit, and the metrics of each say which.
@@ -21,12 +22,12 @@ import numpy as np
 
 from forksim.compare.registry import Metric, Window, register
 from forksim.metrics import events as ev
-from forksim.metrics import measures as M
 
 
 def _locked(w: Window):
     s = w.signals
-    return 100.0 * M.fraction_true(s.t_s, ev.locked_out(s.t_s, s.travel_m))
+    share = ev.locked_fraction(s.t_s, s.travel_m)
+    return None if share is None else 100.0 * share
 
 
 def _pedal_travel(w: Window):
