@@ -71,14 +71,24 @@ def test_users_class_by_module_path_with_params(tmp_path):
     ("user_damper:NotADamper", r"does not implement the Damper protocol: missing method\(s\) "
                                           r"advance, rate_sensitivity_n_s_m, state"),
     ("user_damper:Nope", r"module 'user_damper' has no attribute 'Nope'"),
-    ("no_such_pkg.mod:Cls", r"cannot import module 'no_such_pkg.mod'"),
+    ("no_such_pkg.mod:Cls", r"no module 'no_such_pkg.mod' to import"),
     ("two_stage", r"unknown damper 'two_stage': expected one of auto, auto-onset, auto-noqr, rigid, linear, two-stage, lockout, electronic"),
-    ("bad spec:", r"expected one of .* or 'package.module:Class'"),
+    ("bad spec:", r"expected 'package.module:Class'"),
 ])
 def test_bad_specs_are_refused_in_one_line(spec, message):
     with pytest.raises(ParameterError, match=message) as e:
         make_damper(spec)
     assert "\n" not in str(e.value)
+
+
+def test_a_module_that_fails_while_importing_is_one_line_not_a_traceback(tmp_path, monkeypatch):
+    # make_damper is what replay --verify and the sweep call without the CLI's check first
+    (tmp_path / "broken_damper.py").write_text("raise RuntimeError('half-written file')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(ParameterError, match=r"module 'broken_damper' failed while importing: "
+                                              r"RuntimeError: half-written file") as e:
+        make_damper("broken_damper:Damper")
+    assert e.value.choices is None    # the file's content: run time, not usage
 
 
 def test_users_constructor_error_becomes_a_parameter_error(tmp_path):

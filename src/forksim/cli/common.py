@@ -140,7 +140,7 @@ def check_fork(spec: str) -> None:
     from forksim.compare.dampers import base_damper, is_tuned
     from forksim.compare.tuned import shipped_names
     from forksim.errors import ParameterError
-    from forksim.fork.registry import DAMPER_NAMES, check_spec
+    from forksim.fork.registry import DAMPER_NAMES, check_spec, import_class
 
     choices = (*DAMPER_NAMES, *shipped_names())
     try:
@@ -150,40 +150,4 @@ def check_fork(spec: str) -> None:
                              f"tuned set ({', '.join(shipped_names())}) or 'package.module:Class'",
                              choices=choices) from None
     if spec not in DAMPER_NAMES and not is_tuned(spec):
-        _check_class_path(spec, choices)
-
-
-def _check_class_path(spec: str, choices: tuple[str, ...]) -> None:
-    """Refuse 'package.module:Class' naming no class or factory (a malformed path, no such module
-    or attribute, one that is not callable: usage, through `choices`); and, as a problem of that
-    file (run time), a module whose own code fails while it imports."""
-    import importlib
-    import importlib.util
-
-    from forksim.errors import ParameterError
-
-    def names_nothing(problem: str) -> ParameterError:
-        return ParameterError(f"damper '{spec}': {problem}", choices=choices)
-
-    module_name, _, attr = spec.partition(":")
-    if not (module_name and attr.isidentifier() and all(p.isidentifier() for p in module_name.split("."))):
-        raise names_nothing("expected 'package.module:Class' (a dotted module name, one ':', the class)")
-    try:
-        found = importlib.util.find_spec(module_name)
-        module = importlib.import_module(module_name) if found is not None else None
-    except ModuleNotFoundError as e:
-        if e.name is None or not (module_name == e.name or module_name.startswith(e.name + ".")):
-            # the module itself was found; it imports a missing one
-            raise ParameterError(f"damper '{spec}': module '{module_name}' cannot import {e.name!r}: "
-                                 f"install it") from None
-        found = None
-    except Exception as e:          # noqa: BLE001 -- the module's own code failed: its file's content
-        raise ParameterError(f"damper '{spec}': module '{module_name}' failed while importing: "
-                             f"{type(e).__name__}: {e}") from None
-    if found is None:
-        raise names_nothing(f"no module '{module_name}' to import: install it, or put its folder on PYTHONPATH "
-                            f"(for a package in this folder: PYTHONPATH=. forksim ...)")
-    if not hasattr(module, attr):
-        raise names_nothing(f"module '{module_name}' has no attribute '{attr}'")
-    if not callable(getattr(module, attr)):
-        raise names_nothing(f"'{attr}' in module '{module_name}' is not a class or factory")
+        import_class(spec, choices)

@@ -133,24 +133,40 @@ def _construct(factory: Callable[..., Any], label: str, params_path: str | Mappi
                              f"{type(e).__name__}: {e}") from None
 
 
-def _import_class(spec: str) -> Any:
+def import_class(spec: str, choices: tuple[str, ...] | None = None) -> Any:
+    """The class or factory 'package.module:Class' names. Raises the one-line ParameterError: with
+    `choices` (which the CLI's `resolving` makes usage, exit 2) where the path names nothing (a
+    malformed path, no such module or attribute, one that is not callable); without, as a problem
+    of that file's content (run time), where the module itself fails while it imports."""
+    import importlib.util
+
+    def names_nothing(problem: str) -> ParameterError:
+        return ParameterError(f"damper '{spec}': {problem}", choices=choices)
+
     module_name, _, attr = spec.partition(":")
-    if not module_name or not attr or not all(p.isidentifier() for p in module_name.split(".")) \
-            or not attr.isidentifier():
-        raise ParameterError(f"damper '{spec}': expected one of {', '.join(DAMPER_NAMES)} or 'package.module:Class'")
+    if not (module_name and attr.isidentifier() and all(p.isidentifier() for p in module_name.split("."))):
+        raise names_nothing("expected 'package.module:Class' (a dotted module name, one ':', the class)")
     try:
-        module = importlib.import_module(module_name)
-    except ImportError as e:
-        top = module_name.split(".")[0]
-        hint = ""
-        if isinstance(e, ModuleNotFoundError) and e.name == top:
-            hint = (f"; it must be importable: install it, or put its folder on PYTHONPATH (for a package in "
-                    f"this folder: PYTHONPATH=. forksim ...)")
-        raise ParameterError(f"damper '{spec}': cannot import module '{module_name}' ({e}){hint}") from None
-    try:
-        return getattr(module, attr)
-    except AttributeError:
-        raise ParameterError(f"damper '{spec}': module '{module_name}' has no attribute '{attr}'") from None
+        found = importlib.util.find_spec(module_name)
+        module = importlib.import_module(module_name) if found is not None else None
+    except ModuleNotFoundError as e:
+        if e.name is None or not (module_name == e.name or module_name.startswith(e.name + ".")):
+            # the module itself was found; it imports a missing one
+            raise ParameterError(f"damper '{spec}': module '{module_name}' cannot import {e.name!r}: "
+                                 f"install it") from None
+        found = None
+    except Exception as e:          # noqa: BLE001 -- the module's own code failed: its file's content
+        raise ParameterError(f"damper '{spec}': module '{module_name}' failed while importing: "
+                             f"{type(e).__name__}: {e}") from None
+    if found is None:
+        raise names_nothing(f"no module '{module_name}' to import: install it, or put its folder on PYTHONPATH "
+                            f"(for a package in this folder: PYTHONPATH=. forksim ...)")
+    if not hasattr(module, attr):
+        raise names_nothing(f"module '{module_name}' has no attribute '{attr}'")
+    cls = getattr(module, attr)
+    if not callable(cls):
+        raise names_nothing(f"'{attr}' in module '{module_name}' is not a class or factory")
+    return cls
 
 
 def check_damper(damper: Any, label: str) -> Damper:
@@ -193,9 +209,7 @@ def make_damper(spec: str, params_path: str | Mapping | None = None) -> Damper:
     elif spec in _PASSIVE:
         damper = _construct(_PASSIVE[spec], spec, params_path)
     elif ":" in spec:
-        cls = _import_class(spec)
-        if not callable(cls):
-            raise ParameterError(f"damper '{spec}' is not a class or factory")
+        cls = import_class(spec)
         damper = _construct(cls, spec, params_path, user=True)
     else:
         check_spec(spec)
