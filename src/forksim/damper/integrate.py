@@ -32,8 +32,8 @@ benchmarks/bench_damper.py (docs/damper.md).
 The fork coupling takes each step twice: predicted at an extrapolated rate on a copy of the
 buffer (`predict_buffer`), then for real from the same state (`advance_from_prediction`), whose
 Newton starts from the prediction (its end state moved along its sensitivity, its factored
-matrix) and converges by the same test: the same step to the solver tolerance, at about two
-thirds of a cold step's cost (docs/damper.md, "The fork's two steps a physics step").
+matrix) and converges by the same test: the same step to the solver tolerance, at 0.65-0.75
+of a cold step's cost (docs/damper.md, "The fork's two steps a physics step").
 
 Backward Euler is L-stable, so the 20 kHz film/oil mode and the valve stops, which
 force classic RK4 below ~1e-5 s, are damped at any step; it is first order, so the
@@ -871,7 +871,7 @@ def advance_from_prediction(buf, trial, dt, x_end, v_end, nsub, P, tab):
     predict_buffer(buf, trial, ...) took last from buf's present state over the same dt at a rate
     near v_end (the fork coupling's predicted step): Newton starts at the prediction's end state
     moved along its sensitivity, with its factored matrix, and converges by the same test, so the
-    step is advance_buffer's to the solver tolerance (NEWTON_TOL), at about a third of the cost.
+    step is advance_buffer's to the solver tolerance (NEWTON_TOL), at 0.65-0.75 of its cost.
     At the predicted step's own travel and rate it is the prediction, copied (the same step,
     bit for bit). Without such a prediction (another start state, dt or substep count, none
     since) or where the warm Newton fails, it is advance_buffer itself. The prediction is spent
