@@ -128,3 +128,70 @@ def test_rim_strike_reads_a_square_edge_corner_exactly_wherever_the_samples_fall
     got = np.array(got)
     np.testing.assert_allclose(got[:, 0], R - d, atol=1e-9)
     np.testing.assert_allclose(got[:, 1], P.rim_stiffness_n_m * (R - d - P.rim_deflection_m), rtol=1e-6)
+
+
+def _overlap_reference(z, dx, c, a):
+    """The enveloping sums of wheel_force written plainly in numpy (every sample and every vertex
+    under the arc, no early-outs): (equivalent deflection, normal x, normal z, local deflection,
+    contact point)."""
+    c, a = np.asarray(c, float), np.asarray(a, float)
+    d = np.array([a[2] * a[0], a[2] * a[1], -1.0 + a[2] * a[2]])
+    d /= np.linalg.norm(d)
+    f = np.cross(d, a)
+    xs = np.arange(z.size) * dx
+
+    def height(x):
+        return np.interp(x, xs, z)
+
+    u = M.u
+    w = (height(c[0] + u * f[0]) - (c[2] + u * f[2])) / d[2]
+    w = (height(c[0] + u * f[0] + w * d[0]) - (c[2] + u * f[2])) / d[2]
+    w = np.maximum(w, 0.0)
+    r = np.hypot(u, w)
+    dl = R - r
+    on = dl > 0.0
+    wt = np.where(on, dl, 0.0) * M.du
+    v = u[:, None] * f + w[:, None] * d                      # centre -> terrain point
+    s = -(v * (wt / np.maximum(r, 1e-9))[:, None]).sum(axis=0)
+    p = (v * wt[:, None]).sum(axis=0) / wt.sum()
+    dmax = max(dl[on].max(), 0.0)
+    i = np.arange(max(0, int((c[0] - R) / dx)), min(z.size - 1, int((c[0] + R) / dx) + 1) + 1)
+    vx, vz = i * dx - c[0], z[i] - c[2]
+    vy = -(a[0] * vx + a[2] * vz) / a[1]
+    vv = np.stack([vx, vy, vz], axis=1)
+    inside = (vv @ d > 0.0) & (np.abs(vv @ f) <= u[-1])
+    if inside.any():
+        dmax = max(dmax, (R - np.linalg.norm(vv[inside], axis=1)).max())
+    nn = math.hypot(s[0], s[2])
+    defl = np.interp(wt.sum(), M.table_area, M.table_defl)
+    return defl, s[0] / nn, s[2] / nn, dmax, c + p
+
+
+def test_the_early_outs_change_nothing_over_rough_ground_edges_and_rocks():
+    # wheel_force skips the samples above the terrain and the vertices too far to deepen the local
+    # deflection (tire.py's docstring, 6): over class-E-like roughness, a 10 cm square edge, rocks
+    # and a climb, leaned and yawed, the enveloping sums agree with the plain reference to rounding.
+    rng = np.random.default_rng(7)
+    dx = 0.005
+    x = np.arange(0.0, 6.0, dx)
+    z = 0.06 * x + np.cumsum(rng.normal(0.0, 0.0015, x.size))
+    z += np.where((x > 2.0) & (x < 3.0), 0.10, 0.0)
+    for x0, hgt in ((3.6, 0.05), (4.2, 0.08), (4.5, 0.03)):
+        z += hgt * np.exp(-(((x - x0) / 0.08) ** 6))
+    checked = 0
+    for _ in range(400):
+        cx = rng.uniform(0.6, 5.4)
+        ground = np.interp(cx, x, z)
+        lean, yaw = rng.uniform(-0.5, 0.5), rng.uniform(-0.35, 0.35)
+        a = np.array([-math.sin(yaw) * math.cos(lean), math.cos(yaw) * math.cos(lean), math.sin(lean)])
+        c = np.array([cx, 0.0, ground + R * math.cos(lean) - rng.uniform(-0.01, 0.06)])
+        out, _ = _force(z, dx, c, axle=a)
+        if out[tr.OUT_N] == 0.0 and out[tr.OUT_DEFL] == 0.0:
+            continue
+        defl, nx, nz, dmax, p = _overlap_reference(z, dx, c, a)
+        assert out[tr.OUT_DEFL] == pytest.approx(defl, rel=1e-9, abs=1e-12)
+        assert (out[tr.OUT_NX], out[tr.OUT_NZ]) == pytest.approx((nx, nz), abs=1e-9)
+        assert out[tr.OUT_DLOCAL] == pytest.approx(dmax, abs=1e-12)
+        np.testing.assert_allclose(out[[tr.OUT_PX, tr.OUT_PY, tr.OUT_PZ]], p, atol=1e-9)
+        checked += 1
+    assert checked > 300

@@ -44,6 +44,15 @@ direction and velocities, computed from the terrain profile every step:
    first-order tyre transient, which also keeps the explicit force stable at
    a 1 ms step). Rolling resistance is a moment -C_rr N R about the axle
    (the forward shift of the pressure centre), not a force.
+6. Exact early-outs (what a step costs, not what it computes). A sample j adds to the overlap
+   only if its terrain point lies inside the circle, w_j < sqrt(R^2 - u_j^2). Its two look-ups
+   read the terrain within a quarter grid step of x_u (the second one moves along d by w dx_d,
+   bounded from the lowest grid point near x_u), so where the highest of the six grid points
+   around x_u lies below the circle's point by a margin (a relative 1e-6, far above rounding),
+   the sample cannot overlap and is skipped: typically the two-thirds of the arc that is off the
+   ground. Likewise a terrain vertex whose distance from the centre in x and z alone reaches
+   R - (the deepest local deflection so far) cannot deepen it. Skipped work would have added
+   nothing, so the forces are the same to the bit (tests/bike/test_tire_model.py rides both).
 
 Forces are applied as `xfrc_applied` on the wheel bodies (force at the hub,
 torque (p - c) x F + rolling moment), which MuJoCo integrates with the rest.
@@ -258,10 +267,33 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
     rx = 0.0             # ... and the unit vector from it to the centre
     ry = 0.0
     rz = 0.0
+    # An exact early-out (module docstring, 6): a sample whose tyre-circle point lies above every
+    # terrain height its two look-ups can reach overlaps nothing and adds nothing, so it is skipped
+    # on a bound from the grid points around it, without its divisions, look-ups and root.
+    n_z = z.shape[0]
+    inv_dx = 1.0 / dx
+    adzv = -dzv
+    adxv = abs(dxv)
+    may_skip = adzv > 0.5
     for j in range(u.shape[0]):
         uj = u[j]
         xu = c[0] + uj * fx
         zu = c[2] + uj * fz
+        if may_skip:
+            g = int(xu * inv_dx)
+            if 2 <= g and g + 3 <= n_z - 1:
+                hi = z[g - 2]
+                lo = hi
+                for q in range(g - 1, g + 4):
+                    zq = z[q]
+                    if zq > hi:
+                        hi = zq
+                    elif zq < lo:
+                        lo = zq
+                gap = zu - hi
+                if (gap > 0.0 and gap * gap >= adzv * adzv * (R * R - uj * uj) * (1.0 + 1e-6)
+                        and (zu - lo) * adxv <= 0.25 * dx * adzv):
+                    continue
         w = (_height(z, dx, xu) - zu) / dzv
         w = (_height(z, dx, xu + w * dxv) - zu) / dzv
         if w < 0.0:
@@ -292,9 +324,15 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
         umax = u[u.shape[0] - 1]
         i_lo = max(0, int((c[0] - R) / dx))
         i_hi = min(z.shape[0] - 1, int((c[0] + R) / dx) + 1)
+        # exact early-out: a vertex whose distance from the centre in x and z alone is already at
+        # least R - dmax (plus a nanometre) cannot deepen dmax
+        reach = R - dmax + 1e-9
+        reach2 = reach * reach
         for i in range(i_lo, i_hi + 1):
             vx = i * dx - c[0]
             vz = z[i] - c[2]
+            if vx * vx + vz * vz >= reach2:
+                continue
             vy = -(a[0] * vx + a[2] * vz) / a[1]
             uu = vx * fx + vy * fy + vz * fz
             ww = vx * dxv + vy * dyv + vz * dzv
@@ -304,6 +342,8 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
             dl = R - r
             if dl > dmax:
                 dmax, rx, ry, rz = _deepest(dl, r, vx, vy, vz)
+                reach = R - dmax + 1e-9
+                reach2 = reach * reach
     for k in range(N_OUT):
         out[k] = 0.0
     if area <= 0.0:
