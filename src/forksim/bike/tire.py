@@ -49,8 +49,8 @@ direction and velocities, computed from the terrain profile every step:
    read the terrain within a quarter grid step of x_u (the second one moves along d by w dx_d,
    bounded from the lowest grid point near x_u), so where the highest of the six grid points
    around x_u lies below the circle's point by a margin (a relative 1e-6, far above rounding),
-   the sample cannot overlap and is skipped: typically the two-thirds of the arc that is off the
-   ground. Likewise a terrain vertex whose distance from the centre in x and z alone reaches
+   the sample cannot overlap and is skipped: 80-95 % of the 161 on the benchmark ride's rough
+   ground (every one in the air). Likewise a terrain vertex whose distance from the centre in x and z alone reaches
    R - (the deepest local deflection so far) cannot deepen it. Skipped work would have added
    nothing, so the forces are the same to the bit (tests/bike/test_tire_model.py rides both).
 
