@@ -48,10 +48,13 @@ TERRAIN_ATTACHMENT = fmt.TERRAIN_ATTACHMENT
 #: period; the Block messages keep every sample). Chosen per channel by the ride (LogPump); this is
 #: the default for channels it does not name.
 DEFAULT_SAMPLE_RATE_HZ = 10.0
-#: /tf rate: chosen at 20 Hz, which Foxglove's 3D panel and `replay --video` interpolate between
-#: (a wheel turns ~40 deg between poses at 5 m/s, ~120 deg at the ride's 15 m/s limit: less than
-#: the half turn interpolation needs); each 7-body FrameTransforms costs ~20-30 us to build and write.
-POSE_RATE_HZ = 20.0
+#: /tf rate: chosen at 10 Hz (20 Hz until forksim 0.2's logging budget, docs/log.md), which
+#: Foxglove's 3D panel and `replay --video` interpolate between: the bike's pitch and bounce and the
+#: rider's cadence (1-3 Hz) get 3-10 poses a cycle, the fork's 2-5 Hz travel 2-5 (its plots and
+#: blocks keep 50 Hz and every sample); the wheels are drawn as plain cylinders, so their spin
+#: between poses does not show. Each 7-body FrameTransforms costs ~10-20 us to build and write
+#: (63 protobuf fields), ~0.2 us a physics step at 10 Hz.
+POSE_RATE_HZ = 10.0
 #: Samples per Block message at most: one simulated second at the default 1 ms step (one per chunk).
 BLOCK_SAMPLES = 1000
 COMPRESSIONS = ("none", "lz4", "zstd")
