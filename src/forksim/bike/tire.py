@@ -275,6 +275,9 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
     adzv = -dzv
     adxv = abs(dxv)
     may_skip = adzv > 0.5
+    depth2 = adzv * adzv * (1.0 + 1e-6)   # (the circle's depth below the centre along d)^2, per R^2 - u^2
+    rr = R * R
+    shift_max = 0.25 * dx * adzv
     for j in range(u.shape[0]):
         uj = u[j]
         xu = c[0] + uj * fx
@@ -284,15 +287,11 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
             if 2 <= g and g + 3 <= n_z - 1:
                 hi = z[g - 2]
                 lo = hi
-                for q in range(g - 1, g + 4):
-                    zq = z[q]
-                    if zq > hi:
-                        hi = zq
-                    elif zq < lo:
-                        lo = zq
+                for q in range(g - 1, g + 4):   # max/min, not if/elif: no branch to mispredict
+                    hi = max(hi, z[q])
+                    lo = min(lo, z[q])
                 gap = zu - hi
-                if (gap > 0.0 and gap * gap >= adzv * adzv * (R * R - uj * uj) * (1.0 + 1e-6)
-                        and (zu - lo) * adxv <= 0.25 * dx * adzv):
+                if gap > 0.0 and gap * gap >= depth2 * (rr - uj * uj) and (zu - lo) * adxv <= shift_max:
                     continue
         w = (_height(z, dx, xu) - zu) / dzv
         w = (_height(z, dx, xu + w * dxv) - zu) / dzv
