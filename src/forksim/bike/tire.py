@@ -50,9 +50,10 @@ direction and velocities, computed from the terrain profile every step:
    bounded from the lowest grid point near x_u), so where the highest of the six grid points
    around x_u lies below the circle's point by a margin (a relative 1e-6, far above rounding),
    the sample cannot overlap and is skipped: 80-95 % of the 161 on the benchmark ride's rough
-   ground (every one in the air). Likewise a terrain vertex whose distance from the centre in x and z alone reaches
-   R - (the deepest local deflection so far) cannot deepen it. Skipped work would have added
-   nothing, so the forces are the same to the bit (tests/bike/test_tire_model.py rides both).
+   ground (all of them in the air). Likewise a terrain vertex whose distance from the centre
+   in x and z alone reaches R - (the deepest local deflection so far) cannot deepen it. What
+   is skipped would have added nothing, so the forces are the same to the bit; the sums are
+   checked against a plain numpy reference in tests/bike/test_tire_model.py.
 
 Forces are applied as `xfrc_applied` on the wheel bodies (force at the hub,
 torque (p - c) x F + rolling moment), which MuJoCo integrates with the rest.
