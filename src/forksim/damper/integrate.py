@@ -5,8 +5,8 @@ coordinates (the oil rows in the oil potential, see model.oil_potential) with th
 analytic Jacobian (`jacobian_analytic`; a grouped finite-difference one is kept as
 `_jacobian` for checking), simplified Newton (the matrix is reused while it converges
 fast), a predictor (the states extrapolated from the last steps), a backtracking line
-search, and step halving when Newton still fails. Convergence is measured in the states' natural scales
-(`model.STATE_SCALE`). It runs in one of two modes:
+search, and step halving when Newton still fails. Convergence is measured in the states'
+natural scales (`model.STATE_SCALE`). It runs in one of two modes:
 
 - force mode (the paper scenario): the piston is a state driven by F_m; the Newton
   matrix is solved by dense LU with partial pivoting (`_lu_factor`, `_lu_solve`);
@@ -90,8 +90,8 @@ _W_JAC = _W_ARW + ARROW_WORK
 _W_DENSE = _W_JAC + N_STATES * N_STATES   # 1.0: the factor in jac, piv is the dense LU; 0.0: the arrow's
 _W_WARM = _W_DENSE + 1    # set by the caller: 1.0 = start from the iterate and factor in ws (_be_solve)
 BE_WORK = _W_WARM + 1
-# advance_prescribed's: z, w, y at the step start, w of the current attempt, then _be_solve's,
-# the predictor rate, then _be_solve's, then the step's record (_P_REC, REC layout), which with
+# advance_prescribed's: z, w, y at the step start, w of the current attempt, the predictor
+# rate, then _be_solve's, then the step's record (_P_REC, REC layout), which with
 # y at the start, _be_solve's last iterate and factor and w = dz/du is what a step from the same
 # start over the same interval can start from (advance_from_prediction)
 _P_Z, _P_W, _P_Y0, _P_WT, _P_PR = (k * N_STATES for k in range(5))
