@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from forksim.damper.passive import LinearDamper
-from forksim.fork.friction import FrictionParams, friction_damping, friction_force
+from forksim.fork.friction import (FrictionParams, friction_damping, friction_damping_step, friction_force,
+                                  implicit_end_rate)
 from forksim.fork.rig import StandRig, TireParams
 from forksim.fork.springs import air_spring_for_sag
 
@@ -81,3 +82,52 @@ def test_the_energy_friction_dissipates_is_the_integral_of_its_force_times_rate(
     dissipated = w_push - d_e - w_damper - integrator - implicit_spring - tyre
     assert integral > 0.05                               # ~0.12 J: a real slide
     assert dissipated == pytest.approx(integral, rel=5e-3)
+
+
+def test_the_implicit_end_rate_solves_the_step_on_the_curve_held_below_breakout_sliding_beyond():
+    h = 1e-3 * 0.59                        # the bike's fork at 1 ms: (M^-1)_ff ~ 0.59 1/kg
+    for load in (5.0, 25.0, 39.0, 60.0, 300.0):
+        w = h * load                       # a fork at rest, `load` N on its seal for one step
+        v = implicit_end_rate(w, h, F_C, F_BRK, V_BRK)
+        assert v + h * friction_force(v, F_C, F_BRK, V_BRK) == pytest.approx(w, rel=1e-9)
+        if load < F_BRK:                   # held: the seal carries the load (less the creep's v / h)
+            assert 0.0 < v <= V_BRK
+            assert load - 1.0 < friction_force(v, F_C, F_BRK, V_BRK) <= load
+        else:                              # broken out: the excess over the curve accelerates the fork
+            assert v > V_BRK
+            assert friction_force(v, F_C, F_BRK, V_BRK) < F_BRK
+        assert implicit_end_rate(-w, h, F_C, F_BRK, V_BRK) == -v
+    # the step's damping: >= 0, and its force at the step's start never above the break-out
+    for v0, w in ((0.0, 0.0), (1e-4, h * 30.0), (3e-3, 1e-5), (-0.2, -0.19), (2e-4, h * 80.0)):
+        d = friction_damping_step(v0, w, h, F_C, F_BRK, V_BRK)
+        assert d >= 0.0
+        assert d * abs(v0) <= F_BRK * (1 + 1e-12)
+    assert friction_damping_step(1e-4, 1e-3, h, 0.0, 0.0, V_BRK) == 0.0
+
+
+def _load_step(dt_s, rate_n_s=16_000.0, duration_s=0.06):
+    """A fork at rest on the stand at `dt_s`, then a push rising at `rate_n_s` (16 N/ms: how fast the
+    seal's load rose when the ride's rear wheel struck the 10 cm edge at 6 m/s)."""
+    rig = StandRig(LinearDamper(damping_n_s_m=1.0), air_spring_for_sag(), friction=FrictionParams(F_C, F_BRK),
+                   tire=TireParams(damping_n_s_m=0.0), timestep_s=dt_s)
+    rig.place(rig.static_travel_m(), rig.static_tire_deflection_m())
+    rig.run(0.3)
+    t0 = float(rig.data.time)
+    out = rig.run(duration_s, push=lambda t: rate_n_s * (t - t0))
+    out["t_s"] = out["t_s"] - t0
+    return out
+
+
+def test_a_fast_load_step_breaks_the_fork_out_at_the_breakout_force_at_the_same_time_at_every_step():
+    """The seal never holds more than F_brk, and the fork breaks out when the load passes it, at 1 ms
+    as at 0.25 ms (the start rate's secant alone held 77 N at 1 ms and slid 4 ms later than at
+    0.25 ms: forksim.fork.friction's docstring)."""
+    slides_at = {}
+    for dt in (1e-3, 2.5e-4):
+        out = _load_step(dt)
+        ff, v = out["friction_force_n"], out["rate_m_s"]
+        assert np.max(np.abs(ff)) <= 1.01 * F_BRK
+        sliding = np.abs(v) > 10 * V_BRK
+        slides_at[dt] = out["t_s"][np.flatnonzero(sliding)[0]]
+        assert np.mean(np.abs(ff[sliding])) == pytest.approx(F_C, rel=0.02)
+    assert abs(slides_at[1e-3] - slides_at[2.5e-4]) <= 1e-3 + 1e-9      # within the 1 ms step

@@ -5,7 +5,12 @@ The coupling law. With the joint's travel x_n and rate v_n at the start of step 
     F_n = spring.force_n(x_n) + F_b(x_n)
     K   = spring.stiffness_n_m(x_n) (clipped at 0) + K_b(x_n) + K_d
     K_d = damper.position_stiffness_n_m()          (optional: the rigid fork's lock; else 0)
-    D_f = friction.friction_damping(v_n)           (seal friction's secant, forksim.fork.friction)
+    D_f = friction.friction_damping_step(v_n, w, h)  (seal friction's secant, forksim.fork.friction)
+      at the larger of |v_n| and the implicit step's predicted end rate on the curve, from
+        h = dt mu / (1 + dt mu D_other)            (the joint's mobility over the step: mu = (M^-1)_ff
+                                                    at the ride's start, D_other = D_n - D_f)
+        w = v_n + 2 Delta_{n-1} - Delta_{n-2}      (its friction-free end rate, extrapolated)
+        Delta_{n-1} = v_n (1 + h_{n-1} D_f,{n-1}) - v_{n-1}   (the last step's friction-free change)
     the damper's force over the step, linearised about the end rate u_hat:
       with the optional predictor (the auto-tuning, lockout and electronic dampers'):
         u_hat = 2 v_n - v_{n-1}                    (the start rate extrapolated by the last step's change)
@@ -91,7 +96,7 @@ from forksim.damper.model import N_STATES
 from forksim.damper.protocol import Damper, SensingDamper, Sensors
 from forksim.errors import DamperError, ForksimError, ParameterError, SimulationDiverged
 from forksim.fork.bumper import BumperParams, bumper_energy, bumper_law
-from forksim.fork.friction import FrictionParams, friction_damping
+from forksim.fork.friction import FrictionParams, friction_damping_step
 from forksim.fork.springs import AirSpring, CoilSpring, Spring, spring_energy, spring_law
 from forksim.jit import named_indices, njit
 
@@ -110,11 +115,14 @@ MAX_DAMPER_FORCE_N = 1.0e8
 PARAM = named_indices("ForkParam", ("base_damping_n_s_m", "timestep_s", "range_lo_m", "range_hi_m",
                                     "stroke_lo_m", "stroke_hi_m", "substeps", "qpos_adr", "dof_adr", "fast",
                                     "friction_coulomb_n", "friction_breakout_n", "friction_breakout_m_s",
-                                    "bumper_engage_m", "bumper_linear_n_m", "bumper_cubic_n_m3"))
+                                    "bumper_engage_m", "bumper_linear_n_m", "bumper_cubic_n_m3",
+                                    "inverse_mass_1_kg"))
 #: The coupling's own state, shared by both modes (the compiled mode's `fstate`): the seal
-#: friction's damping of the step being taken (its force is that times the step's end rate), and
-#: the joint's rate at that step's start (the next step's predictor extrapolates from it).
-FSTATE = named_indices("ForkState", ("friction_damping_n_s_m", "rate_prev_m_s"))
+#: friction's damping of the step being taken (its force is that times the step's end rate), the
+#: joint's rate at that step's start (the next step's predictor extrapolates from it), the step's
+#: mobility h and the friction-free rate change of the step before it (the friction's prediction).
+FSTATE = named_indices("ForkState", ("friction_damping_n_s_m", "rate_prev_m_s", "mobility_m_n_s",
+                                     "free_change_m_s"))
 #: Status of a compiled fork step (0 = fine); `ForkCoupling.error` says it in words.
 OK, SPRING_BAD, TRAVEL_BAD, NOT_CONVERGED = 0, 1, 2, 3
 
@@ -191,6 +199,25 @@ def predicted_rate(v, v_prev):
     return 2.0 * v - v_prev
 
 
+@njit
+def friction_law(fstate, v, d_other, dt, inverse_mass, coulomb_n, breakout_n, breakout_velocity_m_s):
+    """The seal friction's D_f for the step starting at rate v (module docstring), with the
+    mobility h and the last step's friction-free rate change Delta it was found from: (D_f, h,
+    Delta), for the caller to commit into fstate. Both modes."""
+    h = dt * inverse_mass / (1.0 + dt * inverse_mass * d_other)
+    delta = v * (1.0 + fstate[FSTATE.mobility_m_n_s] * fstate[FSTATE.friction_damping_n_s_m]) - fstate[FSTATE.rate_prev_m_s]
+    w = v + 2.0 * delta - fstate[FSTATE.free_change_m_s]
+    return friction_damping_step(v, w, h, coulomb_n, breakout_n, breakout_velocity_m_s), h, delta
+
+
+@njit(inline="always")
+def _commit_friction(fstate, v, df, h, delta):
+    fstate[FSTATE.friction_damping_n_s_m] = df
+    fstate[FSTATE.rate_prev_m_s] = v
+    fstate[FSTATE.mobility_m_n_s] = h
+    fstate[FSTATE.free_change_m_s] = delta
+
+
 @njit(inline="always")
 def _prediction(fork, x, v):
     """The damper's (F_hat, S_hat, u_hat) for the step starting at (x, v) (module docstring): its
@@ -219,17 +246,18 @@ def set_force(fork, x, v, dof_damping, qfrc, compensate):
     if not ok:
         return fs, 0.0, False
     fb, kb = bumper_law(x, p[PARAM.bumper_engage_m], p[PARAM.bumper_linear_n_m], p[PARAM.bumper_cubic_n_m3])
-    df = friction_damping(v, p[PARAM.friction_coulomb_n], p[PARAM.friction_breakout_n], p[PARAM.friction_breakout_m_s])
     fd, s, u = _prediction(fork, x, v)
     dt = p[PARAM.timestep_s]
-    d_new = p[PARAM.base_damping_n_s_m] + s + max(k, 0.0) * dt + kb * dt + df
+    d_other = p[PARAM.base_damping_n_s_m] + s + max(k, 0.0) * dt + kb * dt
+    df, h, delta = friction_law(fork.fstate, v, d_other, dt, p[PARAM.inverse_mass_1_kg], p[PARAM.friction_coulomb_n],
+                                p[PARAM.friction_breakout_n], p[PARAM.friction_breakout_m_s])
+    d_new = d_other + df
     f = -(fs + fb + fd) + s * u
     if compensate:
         f = f + (dof_damping[dof] - d_new) * v
     dof_damping[dof] = d_new
     qfrc[dof] = f
-    fork.fstate[FSTATE.friction_damping_n_s_m] = df
-    fork.fstate[FSTATE.rate_prev_m_s] = v
+    _commit_friction(fork.fstate, v, df, h, delta)
     return fs, fb, True
 
 
@@ -298,8 +326,23 @@ def compile_fast_mode() -> None:
     bumper_law.compile((f8, f8, f8, f8))
     bumper_energy.compile((f8, f8, f8))
     spring_energy.compile((f1, f8))
-    friction_damping.compile((f8, f8, f8, f8))
+    friction_law.compile((f1, f8, f8, f8, f8, f8, f8, f8))
     fork_step.compile((COMPILED_FORK, types.int64, f1, f1, f1, f1, f1, f2))
+
+
+def inverse_mass(model: mujoco.MjModel, data: mujoco.MjData, dof: int) -> float:
+    """(M^-1)_ff of one dof at data's pose (on a scratch MjData: data is not touched): the
+    reciprocal of the joint's effective mass with every other dof free, what the friction's
+    mobility is made from (module docstring). Chosen once per coupling: on the bike it moves by
+    under 1 % over a ride (0.587-0.597 1/kg on the 1 m drop)."""
+    scratch = mujoco.MjData(model)
+    scratch.qpos[:] = data.qpos
+    mujoco.mj_fwdPosition(model, scratch)
+    e = np.zeros((1, model.nv))
+    e[0, dof] = 1.0
+    y = np.zeros((1, model.nv))
+    mujoco.mj_solveM(model, scratch, y, e)
+    return float(y[0, dof])
 
 
 class ForkCoupling:
@@ -390,6 +433,7 @@ class ForkCoupling:
         self._advanced = np.zeros(1, dtype=np.int64)  # steps finished (shared with the compiled mode)
         self._fstate = np.zeros(len(FSTATE))           # the coupling's state (shared with the compiled mode)
         self._fstate[FSTATE.rate_prev_m_s] = self.rate_m_s
+        self._inverse_mass = inverse_mass(model, data, self.dof)
         self._compiled = None
 
     # --- the ride's split step ---------------------------------------------------------------
@@ -398,7 +442,8 @@ class ForkCoupling:
         self._advanced[0] = 0
         self._call("reset", self.damper.reset, self._damper_travel(), time_s=0.0)
         self._update_forces(0.0)
-        self._fstate[FSTATE.rate_prev_m_s] = self.rate_m_s     # no last step: predict at the rate now
+        self._fstate[:] = 0.0                                   # no last step: predict at the rate now
+        self._fstate[FSTATE.rate_prev_m_s] = self.rate_m_s
         self._set_force(self.travel_m, self.rate_m_s, compensate=False)
 
     def step(self, n: int, row: np.ndarray | None) -> None:
@@ -449,26 +494,27 @@ class ForkCoupling:
         self._step_forces(v)
         self._spring_force, k = self._spring_at(x, t)
         self._bumper_force, kb = bumper_law(x, *self._bp)
-        df = friction_damping(v, *self._fr)
         s = self._prediction(x, v, t)[1]      # what before_step's law will predict (nothing is committed here)
-        self._damping[self.dof] = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * self._dt + df
+        d_other = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * self._dt
+        df = friction_law(self._fstate, v, d_other, self._dt, self._inverse_mass, *self._fr)[0]
+        self._damping[self.dof] = d_other + df
 
     # --- the law, in Python ------------------------------------------------------------------
     def _set_force(self, x: float, v: float, *, compensate: bool, time_s: float = 0.0) -> float:
         """set_force's arithmetic, through the spring's Python members. Returns the spring force."""
         fs, k = self._spring_at(x, time_s)
         fb, kb = bumper_law(x, *self._bp)
-        df = friction_damping(v, *self._fr)
         fd, s, u = self._prediction(x, v, time_s)
         dt = self._dt
-        d_new = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * dt + df
+        d_other = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * dt
+        df, h, delta = friction_law(self._fstate, v, d_other, dt, self._inverse_mass, *self._fr)
+        d_new = d_other + df
         f = -(fs + fb + fd) + s * u
         if compensate:
             f = f + (float(self._damping[self.dof]) - d_new) * v
         self._damping[self.dof] = d_new
         self._qfrc[self.dof] = f
-        self._fstate[FSTATE.friction_damping_n_s_m] = df
-        self._fstate[FSTATE.rate_prev_m_s] = v
+        _commit_friction(self._fstate, v, df, h, delta)
         self._spring_force = fs
         self._bumper_force = fb
         return fs
@@ -623,6 +669,7 @@ class ForkCoupling:
             (params[PARAM.friction_coulomb_n], params[PARAM.friction_breakout_n],
              params[PARAM.friction_breakout_m_s]) = self._fr
             params[PARAM.bumper_engage_m], params[PARAM.bumper_linear_n_m], params[PARAM.bumper_cubic_n_m3] = self._bp
+            params[PARAM.inverse_mass_1_kg] = self._inverse_mass
             self._compiled = _new_compiled_fork(params, np.array(self.spring.compiled_law()), buf, P, tab,
                                                 self._advanced, self._fstate, np.zeros(BUF_SIZE))
         return self._compiled

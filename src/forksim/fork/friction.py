@@ -14,15 +14,33 @@ away and slides at F_C. The peak is the "breakaway friction" ("the sum of the Co
 Stribeck frictions at the vicinity of zero velocity", Simscape's page).
 
 Why implicit. At 1 ms an explicit force this steep near v = 0 (slope ~ 3e5 N s/m on the fork's
-~2.6 kg reduced mass: slope dt / m ~ 100, against a stability limit of 2) would ring. The
+~1.7 kg effective mass: slope dt / m ~ 300, against a stability limit of 2) would ring. The
 coupling therefore applies friction as joint damping, which MuJoCo's implicitfast integrator
-treats implicitly: the secant `D_f = F(|v_n|) / |v_n|` of the curve at the step's start rate
-(its slope where v_n = 0), so the step's friction force is `D_f v_{n+1}`. It can never reverse
-the motion or put energy in (D_f >= 0: it dissipates `D_f v_{n+1}^2 dt` each step, which is the
-logged force times the step's displacement), it holds a stuck fork (D_f ~ 5.5e5 N s/m), and a
-sliding one feels F(|v_n|) v_{n+1} / |v_n| ~ F_C (the secant lags the curve by a step: while the
-rate grows or falls fast, e.g. in the first steps of a break-out, the force reads F times the
-step's rate ratio; on average over a slide it is F_C within 2 %, tests/fork/test_friction.py). Measured against the alternative, MuJoCo's
+treats implicitly: the step's friction force is `D_f v_{n+1}` with D_f >= 0 a secant of the curve,
+`D_f = F(s) / s` (its slope at s = 0). It can never reverse the motion or put energy in (it
+dissipates `D_f v_{n+1}^2 dt` each step, which is the logged force times the step's
+displacement), it holds a stuck fork (D_f ~ 5.5e5 N s/m), and a sliding one feels ~F_C.
+
+Which secant: at the larger of the step's start rate |v_n| and the end rate the step is predicted
+to reach, |v*| (`friction_damping_step`). The start rate's secant alone lags a break-out by
+several steps: while the load on a held fork rises past F_brk, the creep rate grows only by the
+ratio load / F(v_n) per step, and as long as D_f stays large the seal carries the whole load
+(94 N, 2.4 F_brk, before a 1 ms ride's fork slid on the 10 cm edge; 59 N at 0.25 ms): a delay
+of a number of steps, so its error falls only with the step. v* is the implicit step's own
+answer for the curve: the fork's end rate is `w / (1 + h D_f)` (the Sherman-Morrison form of
+the implicit step for one dof's damping), w the end rate without friction and h = dt mu / (1 +
+dt mu D_other) its mobility (mu: the joint's inverse effective mass, (M^-1)_ff; D_other: the
+joint's other implicit damping), so friction on the curve means `v* + h F(v*) = w`
+(`implicit_end_rate`). The coupling predicts w from its last steps (forksim.fork.coupling).
+Where the predicted load stays below F_brk, v* lies on the rising branch (|v*| <= v_brk) and the
+start-rate secant (smaller v, larger D_f) holds the fork as before; where it passes F_brk there
+is no held solution, v* lies on the sliding branch, and the step lets go at once with the force
+F(v*) ~ F_C (tests/fork/test_friction.py: the seal never holds more than F_brk on a load step,
+and the fork breaks out at the same time at 1 ms and 0.25 ms). Where v* is below v_n (a slide
+slowing down) the start-rate secant is the larger damping and is kept: the force the step starts
+with, D_f v_n, is then never above the curve's F(v_n), so the continuous-time acceleration a
+sensor reads at the step's start (forksim.fork.coupling.ForkCoupling.axle_accel_m_s2) sees no
+friction spike. Measured against the alternative, MuJoCo's
 joint `frictionloss` (solved by its constraint solver, implicit too) with the Stribeck excess
 added: on the test stand both hold the fork until ~40 N and slide at ~25 N, but frictionloss
 made the bike's step 1.5 us slower (the solver runs every step for its row) and its force is
@@ -100,3 +118,70 @@ def friction_damping(v, coulomb_n, breakout_n, breakout_velocity_m_s):
         v_coul = 0.1 * breakout_velocity_m_s
         return _SQRT_2E * (breakout_n - coulomb_n) / v_st + coulomb_n / v_coul
     return friction_force(s, coulomb_n, breakout_n, breakout_velocity_m_s) / s
+
+
+
+#: Iterations of the end-rate solve (safeguarded Newton; 2-4 suffice, the bound is a guard).
+_MAX_ITERATIONS = 60
+#: Its tolerance on the rate, relative to v_brk (chosen: far below any secant's sensitivity).
+_RATE_TOL = 1e-9
+
+
+@njit
+def _curve_slope(v, coulomb_n, breakout_n, breakout_velocity_m_s):
+    """dF/dv of friction_force at v >= 0."""
+    v_st = breakout_velocity_m_s * math.sqrt(2.0)
+    v_coul = 0.1 * breakout_velocity_m_s
+    r = v / v_st
+    t = math.tanh(v / v_coul)
+    return (_SQRT_2E * (breakout_n - coulomb_n) * math.exp(-r * r) * (1.0 - 2.0 * r * r) / v_st
+            + coulomb_n * (1.0 - t * t) / v_coul)
+
+
+@njit
+def _root(a, h, lo, hi, coulomb_n, breakout_n, breakout_velocity_m_s):
+    """A rate v in [lo, hi] with v + h F(v) = a, given lo below it and hi at or above it:
+    Newton's step where it stays inside the bracket, else bisection."""
+    tol = _RATE_TOL * breakout_velocity_m_s
+    v = 0.5 * (lo + hi)
+    for _ in range(_MAX_ITERATIONS):
+        g = v + h * friction_force(v, coulomb_n, breakout_n, breakout_velocity_m_s) - a
+        if g < 0.0:
+            lo = v
+        else:
+            hi = v
+        if hi - lo < tol:
+            break
+        slope = 1.0 + h * _curve_slope(v, coulomb_n, breakout_n, breakout_velocity_m_s)
+        nxt = v - g / slope if slope > 0.0 else lo - 1.0
+        v = nxt if lo < nxt < hi else 0.5 * (lo + hi)
+    return v
+
+
+@njit
+def implicit_end_rate(w, h, coulomb_n, breakout_n, breakout_velocity_m_s):
+    """v* with v* + h F(v*) = w: the end rate of an implicit step whose friction-free end rate is w
+    and whose mobility is h (m/s per N; module docstring). Odd in w. A rate up to v_brk (held) where
+    one solves it, else one beyond (the fork has broken out: no held rate carries the load)."""
+    a = abs(w)
+    if breakout_n <= 0.0 or a == 0.0 or not h > 0.0:
+        return w
+    vb = breakout_velocity_m_s
+    if a <= vb + h * friction_force(vb, coulomb_n, breakout_n, vb):
+        v = _root(a, h, 0.0, vb, coulomb_n, breakout_n, vb)
+    else:                    # F >= 0: the rate is at most w
+        v = _root(a, h, vb, max(a, vb), coulomb_n, breakout_n, vb)
+    return v if w > 0.0 else -v
+
+
+@njit
+def friction_damping_step(v, w, h, coulomb_n, breakout_n, breakout_velocity_m_s):
+    """D_f of a step starting at rate v whose friction-free end rate is predicted to be w, at
+    mobility h: the secant at |v*| = |implicit_end_rate(w, h)|, at most F_brk / |v| (module
+    docstring). >= 0; 0 without friction."""
+    if breakout_n <= 0.0:
+        return 0.0
+    d = friction_damping(implicit_end_rate(w, h, coulomb_n, breakout_n, breakout_velocity_m_s),
+                         coulomb_n, breakout_n, breakout_velocity_m_s)
+    s = abs(v)
+    return min(d, breakout_n / s) if s > 0.0 else d
