@@ -96,7 +96,10 @@ K_ENERGY = K.kinetic_j
 N_KCOLS = len(KERNEL_FIELDS)
 _WHEEL_SOURCE = tuple(getattr(tr.OUT, f) for f in WHEEL_FIELDS)
 #: Which forces a dof's joint damping belongs to in the energy budget (Energy.dof_group).
-GROUP_NONE, GROUP_BEARING, GROUP_FORK, GROUP_RIDER = 0, 1, 2, 3
+#: GROUP_RIDER_SPLIT: a rider joint whose damping the ride integrates by the trapezoidal rule
+#: (forksim.bike.setup.TRAPEZOIDAL_DAMPING_JOINTS): half of it in dof_damping (implicit, at the
+#: step's end rate), the other half applied here at the step's start rate (`_split_damping`).
+GROUP_NONE, GROUP_BEARING, GROUP_FORK, GROUP_RIDER, GROUP_RIDER_SPLIT = 0, 1, 2, 3, 4
 _WHEEL_COLUMN = (getattr(K, f"front_{WHEEL_FIELDS[0]}"), getattr(K, f"rear_{WHEEL_FIELDS[0]}"))
 
 #: The Step bundle's scalar constants.
@@ -590,8 +593,8 @@ def _energy_step(st, r):
             fork_stop += c
         else:
             limit += c
-            if g == GROUP_RIDER:
-                rdamp += damp * vi
+            if g == GROUP_RIDER or g == GROUP_RIDER_SPLIT:
+                rdamp += (damp + mj.qfrc_applied[i]) * vi     # (+ the split joints' explicit half)
             elif g == GROUP_BEARING:
                 bearing += damp * vi
         a = en.qfrc_actuator[i] * vi
@@ -661,6 +664,17 @@ def _energy_snapshot(st, n):
     rows[n, K.elastic_j] = en.energy[0] - pe       # MuJoCo's potential is gravity + the springs'
 
 
+@njit(inline="always")
+def _split_damping(st):
+    """The explicit half of the trapezoidally integrated joints' damping, -c/2 v_n (dof_damping holds
+    the other half, c/2, which implicitfast applies at v_{n+1}): the step's force is then
+    -c (v_n + v_{n+1}) / 2, the damper at the step's mean rate."""
+    g, qfrc, D, v = st.energy.dof_group, st.mj.qfrc_applied, st.mj.dof_damping, st.mj.qvel
+    for i in range(g.shape[0]):
+        if g[i] == GROUP_RIDER_SPLIT:
+            qfrc[i] = -D[i] * v[i]
+
+
 @njit
 def pre_step(n, st):
     """Step n between mj_step1 and mj_step2: tyres, control, forces, the fork (compiled mode),
@@ -681,6 +695,7 @@ def pre_step(n, st):
     yaw, lean, speed, steer, lean_rate, vx, vy = _sense(st)
     ctl.rider_control(st.consts[CONST.dt_s], st.rider)
     _rider_forces(st, vx, vy)
+    _split_damping(st)
     out, S = st.rider.out, st.rider.state
     rows[n, K.x_m] = qpos[idx[I.q_root_x]]
     rows[n, K.y_m] = _q(qpos, idx[I.q_root_y])

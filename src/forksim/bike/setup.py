@@ -34,6 +34,18 @@ from forksim.fork.friction import FrictionParams
 AERO_CDA_M2 = 0.5
 #: The accelerometer a sensing damper reads (models/bike/bike.xml).
 FORK_ACCELEROMETER = "fork_lowers_accel"
+#: Joints whose damping the ride integrates by the trapezoidal rule (the force at the step's mean
+#: rate, second order) instead of implicitfast's backward Euler (at its end rate, first order):
+#: half in dof_damping, half applied at the start rate (forksim.bike.kernel._split_damping;
+#: docs/bike.md). The rider's vertical joint, 800-1500 N s/m (standing, seated) between the 75 kg
+#: rider and the 10 kg bike (c dt / m = 0.08-0.15 at 1 ms): backward Euler on it put the grip's
+#: CFC 60 peak of the rear rim strike on the 10 cm edge at 6 m/s (linear) at 20.2 / 25.7 / 29.2
+#: m/s^2 at 1 / 0.5 / 0.25 ms, the trapezoidal rule at 33.4 / 33.2 / 33.0. Also tried on the
+#: other rider joints (probes of three edge and drop rides): nothing converged better and the same
+#: rear hit did worse (29.2 / 31.1 / 32.0 m/s^2), so they stay backward Euler; their dampings are
+#: small against their inertias (c dt / I <= 0.08). Stable: the rule is A-stable, and with c dt / m
+#: far below 2 its amplification stays positive (no ringing).
+TRAPEZOIDAL_DAMPING_JOINTS = ("rider_vertical",)
 #: The posture the rider sets the fork's sag in (module docstring), chosen: the standing attack
 #: position riders are told to set sag in, and the posture of the rough scenarios.
 SETUP_POSTURE = "standing"
@@ -53,6 +65,8 @@ class Ride:
                                              rider_mass_kg=config.rider_mass_kg, planar=config.planar)
         m = self.model = self.built.model
         m.opt.timestep = config.dt_s
+        for name in TRAPEZOIDAL_DAMPING_JOINTS:     # the implicit half (module constant's docstring)
+            m.dof_damping[m.joint(name).dofadr[0]] *= 0.5
         # MuJoCo's energy (gravity + springs, kinetic) each mj_step1, for the energy budget (kernel)
         m.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_ENERGY)
         self.data = mujoco.MjData(m)
@@ -159,7 +173,9 @@ class Ride:
         for j in range(m.njnt):
             name = m.joint(j).name
             dof = int(m.jnt_dofadr[j])
-            if name.startswith("rider_"):
+            if name in TRAPEZOIDAL_DAMPING_JOINTS:
+                g[dof] = kn.GROUP_RIDER_SPLIT
+            elif name.startswith("rider_"):
                 g[dof] = kn.GROUP_RIDER
             elif name == "fork":
                 g[dof] = kn.GROUP_FORK

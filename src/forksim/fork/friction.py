@@ -13,7 +13,7 @@ creeps at the tiny rate the slope at zero allows (F / slope), and one pushed pas
 away and slides at F_C. The peak is the "breakaway friction" ("the sum of the Coulomb and
 Stribeck frictions at the vicinity of zero velocity", Simscape's page).
 
-Why implicit. At 1 ms an explicit force this steep near v = 0 (slope ~ 3e5 N s/m on the fork's
+Why implicit. At 1 ms an explicit force this steep near v = 0 (slope ~ 5e5 N s/m on the fork's
 ~1.7 kg effective mass: slope dt / m ~ 300, against a stability limit of 2) would ring. The
 coupling therefore applies friction as joint damping, which MuJoCo's implicitfast integrator
 treats implicitly: the step's friction force is `D_f v_{n+1}` with D_f >= 0 a secant of the curve,
@@ -21,10 +21,10 @@ treats implicitly: the step's friction force is `D_f v_{n+1}` with D_f >= 0 a se
 dissipates `D_f v_{n+1}^2 dt` each step, which is the logged force times the step's
 displacement), it holds a stuck fork (D_f ~ 5.5e5 N s/m), and a sliding one feels ~F_C.
 
-Which secant: at the larger of the step's start rate |v_n| and the end rate the step is predicted
-to reach, |v*| (`friction_damping_step`). The start rate's secant alone lags a break-out by
-several steps: while the load on a held fork rises past F_brk, the creep rate grows only by the
-ratio load / F(v_n) per step, and as long as D_f stays large the seal carries the whole load
+Which secant: at the end rate v* the step is predicted to reach on the curve, at most
+F_brk / |v_n| (`friction_damping_step`). The start rate's secant, used before, lags a break-out
+by several steps: while the load on a held fork rises past F_brk, the creep rate grows only by
+the ratio load / F(v_n) per step, and as long as D_f stays large the seal carries the whole load
 (94 N, 2.4 F_brk, before a 1 ms ride's fork slid on the 10 cm edge; 59 N at 0.25 ms): a delay
 of a number of steps, so its error falls only with the step. v* is the implicit step's own
 answer for the curve: the fork's end rate is `w / (1 + h D_f)` (the Sherman-Morrison form of
@@ -32,15 +32,15 @@ the implicit step for one dof's damping), w the end rate without friction and h 
 dt mu D_other) its mobility (mu: the joint's inverse effective mass, (M^-1)_ff; D_other: the
 joint's other implicit damping), so friction on the curve means `v* + h F(v*) = w`
 (`implicit_end_rate`). The coupling predicts w from its last steps (forksim.fork.coupling).
-Where the predicted load stays below F_brk, v* lies on the rising branch (|v*| <= v_brk) and the
-start-rate secant (smaller v, larger D_f) holds the fork as before; where it passes F_brk there
-is no held solution, v* lies on the sliding branch, and the step lets go at once with the force
-F(v*) ~ F_C (tests/fork/test_friction.py: the seal never holds more than F_brk on a load step,
-and the fork breaks out at the same time at 1 ms and 0.25 ms). Where v* is below v_n (a slide
-slowing down) the start-rate secant is the larger damping and is kept: the force the step starts
-with, D_f v_n, is then never above the curve's F(v_n), so the continuous-time acceleration a
-sensor reads at the step's start (forksim.fork.coupling.ForkCoupling.axle_accel_m_s2) sees no
-friction spike. Measured against the alternative, MuJoCo's
+Where the predicted load stays below F_brk, v* is a held rate (|v*| <= v_brk) and D_f holds the
+fork; where it passes F_brk there is no held rate, v* lies on the sliding branch, and the step
+lets go at once with the force F(v*) ~ F_C (tests/fork/test_friction.py: the seal never holds
+more than F_brk on a load step, and the fork breaks out at the same time at 1 ms and 0.25 ms).
+The bound F_brk / |v_n| (where a sliding fork is predicted to stop within the step) keeps the
+force the step starts with, D_f v_n, at most F_brk: the continuous-time acceleration a sensor
+reads at the step's start (forksim.fork.coupling.ForkCoupling.axle_accel_m_s2) then sees no
+friction spike (unbounded, the secant of a stop, ~5e5 N s/m, times the start rate of 3 mm/s
+read 500 m/s^2 on the locked electronic fork's lowers). Measured against the alternative, MuJoCo's
 joint `frictionloss` (solved by its constraint solver, implicit too) with the Stribeck excess
 added: on the test stand both hold the fork until ~40 N and slide at ~25 N, but frictionloss
 made the bike's step 1.5 us slower (the solver runs every step for its row) and its force is
