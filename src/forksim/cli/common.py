@@ -109,18 +109,45 @@ def integer(lo: int | None = None, hi: int | None = None, *, why: str = "") -> C
     return parse
 
 
+def only_with(args: argparse.Namespace, needed: str, defaults: dict[str, Any]) -> None:
+    """Flags that act only together with the flag `needed` (each added with default None): one
+    given without `needed` is refused as usage, naming it (it would change nothing, silently);
+    one not given takes its value from `defaults`.
+
+        only_with(args, "--video", {"--fps": 30.0, "--width-px": 640, "--height-px": 360})
+    """
+    given = getattr(args, _dest(needed)) is not None
+    for flag, default in defaults.items():
+        dest = _dest(flag)
+        if getattr(args, dest) is None:
+            setattr(args, dest, default)
+        elif not given:
+            raise UsageError(f"acts only with {needed}, which was not given; give {needed} or leave {flag} out",
+                             flag)
+
+
+def _dest(flag: str) -> str:
+    return flag.lstrip("-").replace("-", "_")
+
+
 def check_fork(spec: str) -> None:
     """A --fork / --damper value the command line accepts: a built-in damper, a shipped tuned set
-    (`linear-tuned`) or 'package.module:Class'; else the registry's one-line error, listing the
-    tuned sets too."""
+    (`linear-tuned`) or 'package.module:Class' naming a class or factory that exists; else the
+    one-line error, listing the tuned sets too, that `resolving` makes usage (exit 2): the value
+    names nothing. What the named module or class then does wrong is that file's content, run time
+    (exit 1): a module that fails while importing is reported here, a damper that breaks the
+    protocol by the registry when it is built."""
     from forksim.compare.dampers import base_damper, is_tuned
     from forksim.compare.tuned import shipped_names
     from forksim.errors import ParameterError
-    from forksim.fork.registry import DAMPER_NAMES, check_spec
+    from forksim.fork.registry import DAMPER_NAMES, check_spec, import_class
 
+    choices = (*DAMPER_NAMES, *shipped_names())
     try:
         check_spec(base_damper(spec) if is_tuned(spec) else spec)
     except ParameterError:
         raise ParameterError(f"unknown damper '{spec}': expected one of {', '.join(DAMPER_NAMES)}, a shipped "
                              f"tuned set ({', '.join(shipped_names())}) or 'package.module:Class'",
-                             choices=(*DAMPER_NAMES, *shipped_names())) from None
+                             choices=choices) from None
+    if spec not in DAMPER_NAMES and not is_tuned(spec):
+        import_class(spec, choices)
