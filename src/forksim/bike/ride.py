@@ -46,6 +46,7 @@ from forksim.bike.telemetry import FORK_FIELDS, make_telemetry
 from forksim.errors import DamperError, ParameterError, SimulationDiverged
 from forksim.log import format as fmt
 from forksim.log.format import END_OF_COURSE, FINISHED
+from forksim.progress import bar as progress_bar
 
 
 def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
@@ -117,9 +118,8 @@ class RideRun:
                                  self.fork_rows[:, len(FORK_FIELDS):], self.t_kernel_ns, self.t_fork_ns,
                                  block_steps=BLOCK_STEPS)
             if self.progress:
-                from tqdm import tqdm
-                bar = tqdm(total=config.n_steps, unit="step", desc=f"ride {config.terrain_name}", unit_scale=True,
-                           mininterval=0.5, leave=False)
+                bar = progress_bar(total=config.n_steps, unit="step", desc=f"ride {config.terrain_name}",
+                                   unit_scale=True, mininterval=0.5, enabled=True)
             bundle = ride.step_bundle(self.rows, self.fork_rows, fork=self.coupling.compiled(),
                                       poses=logger.capture_arrays() if logger is not None else None)
             if bar is not None:  # numba compiles the step kernels once per install, loads them after

@@ -46,9 +46,9 @@ def main(argv: list[str]) -> int:
     kw = {} if a.max_evaluations is None else {"max_evaluations": a.max_evaluations}
     if a.dyno:
         v, f = read_dyno_csv(a.dyno, columns)     # checked before any evaluation runs
-    from tqdm import tqdm
+    from forksim.progress import bar as progress_bar
 
-    with tqdm(desc="calibrate", unit="run", file=sys.stderr, disable=None, leave=False) as bar:
+    with progress_bar(desc="calibrate", unit="run", enabled=None) as bar:
         res = fit_dyno(start, v, f, progress=bar, **kw) if a.dyno else fit_paper(start, progress=bar, **kw)
     problem = res.problem(a.tolerance)
     summary = {**res.summary(), "tolerance": a.tolerance, "problem": problem,

@@ -17,7 +17,6 @@ Adding an input is one line in INPUTS (its field, low, high and why those values
 from __future__ import annotations
 
 import dataclasses
-import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any, Sequence
@@ -109,7 +108,7 @@ def run_sensitivity(base, scens: Sequence, *, inputs: Sequence[SensitivityInput]
                     dask_address: str | None = None, client: Any = None, progress: bool = True) -> SensitivityResult:
     """Ride the suite `base` (a SuiteResult) again for each input at its low and high value, and
     compare each variant's verdicts with the base's. scens: the Scenario objects the base rode."""
-    from tqdm import tqdm
+    from forksim.progress import bar as progress_bar
 
     from forksim.compare.verdicts import verdicts
     from forksim.parallel.executors import make_executor
@@ -124,8 +123,7 @@ def run_sensitivity(base, scens: Sequence, *, inputs: Sequence[SensitivityInput]
     executor = make_executor(workers, dask_address, client)
     t0 = time.perf_counter()
     records: dict[tuple, Any] = {}
-    bar = tqdm(total=len(tasks), desc="sensitivity", unit="ride", file=sys.stderr, disable=not progress,
-               leave=False)
+    bar = progress_bar(total=len(tasks), desc="sensitivity", unit="ride", enabled=progress)
     try:
         for key, rec in executor.run(tasks):
             records[key] = rec

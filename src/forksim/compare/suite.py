@@ -14,7 +14,6 @@ Dask), with one progress bar. Metric definitions: docs/compare.md.
 from __future__ import annotations
 
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Mapping, Sequence
@@ -238,7 +237,7 @@ def run_suite(scens: Sequence[Scenario], dampers: Sequence[str], seeds: Sequence
     workers need no shared disk. Records come back in (scenario, damper, seed) order
     whatever order the executor finishes them in.
     """
-    from tqdm import tqdm
+    from forksim.progress import bar as progress_bar
 
     from forksim.parallel.executors import make_executor
 
@@ -256,7 +255,7 @@ def run_suite(scens: Sequence[Scenario], dampers: Sequence[str], seeds: Sequence
     records: dict[tuple[str, str, int], RunRecord] = {}
     curves: dict[str, Any] = {}
     dyno_errors: dict[str, str] = {}
-    bar = tqdm(total=len(tasks), desc="compare", unit="task", file=sys.stderr, disable=not progress, leave=False)
+    bar = progress_bar(total=len(tasks), desc="compare", unit="task", enabled=progress)
     try:
         for key, result in executor.run(tasks):
             if key[0] == "ride":

@@ -19,15 +19,14 @@ from __future__ import annotations
 import io
 import os
 import pathlib
-import sys
 
 import mujoco
 import numpy as np
-from tqdm import tqdm
 
 from forksim.errors import LogError
 from forksim.bike.logscene import model_from_bytes
 from forksim.log.writer import MODEL_ATTACHMENT, TERRAIN_ATTACHMENT
+from forksim.progress import bar as progress_bar
 
 TRAIL_RGBA = (np.array([0.55, 0.42, 0.28, 1.0], dtype=np.float32),   # dirt, alternate metres
               np.array([0.47, 0.35, 0.23, 1.0], dtype=np.float32))
@@ -262,8 +261,7 @@ def render_video(log, out_path, *, fps: float = 30.0, width_px: int = 640, heigh
     try:
         writer = _ffmpeg_writer(out, width_px, height_px, fps)
         try:
-            with tqdm(times, desc="render", unit="frame", file=sys.stderr, disable=not progress,
-                      leave=False) as frames:     # erased when closed, however the loop ends
+            with progress_bar(times, desc="render", unit="frame", enabled=progress) as frames:
                 for t in frames:
                     writer.send(np.ascontiguousarray(scene.frame(float(t))).tobytes())
         finally:

@@ -15,7 +15,6 @@ from __future__ import annotations
 import json
 import os
 import pathlib
-import sys
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,6 +24,7 @@ from forksim.errors import ParameterError
 from forksim.sweep.cache import CaseCache
 from forksim.sweep.cases import Case, expand
 from forksim.parallel.executors import make_executor
+from forksim.progress import bar as progress_bar
 from forksim.sweep.evaluate import evaluate_case
 from forksim.sweep.results import case_rows, designs_table, metric_order, write_table
 from forksim.sweep.spec import SweepSpec
@@ -75,10 +75,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, cache_dir: str | o
     executor = make_executor(workers, dask_address, client) if todo else None
     cpu_s = wall_cases_s = 0.0
     if executor is not None:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(unique), initial=n_cached, desc=f"sweep {spec.name}", unit="case", file=sys.stderr,
-                   disable=not progress, smoothing=0.1, leave=False)
+        bar = progress_bar(total=len(unique), initial=n_cached, desc=f"sweep {spec.name}", unit="case",
+                           smoothing=0.1, enabled=progress)
         try:
             for h, r in executor.run((c.hash, evaluate_case, (spec.evaluator, c.config)) for c in todo):
                 results[h] = r

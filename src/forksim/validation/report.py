@@ -14,16 +14,15 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
-import sys
 from typing import Callable
 
 import mujoco
 import numpy as np
-from tqdm import tqdm
 
 from forksim import outputs
 from forksim import resources
 from forksim.errors import ParameterError
+from forksim.progress import bar as progress_bar
 from forksim.validation import stability as bs
 from forksim.validation import whipple
 
@@ -123,10 +122,7 @@ def sweep(model_path: str | pathlib.Path | None = None, speeds_m_s: np.ndarray |
     params = bs.whipple_params_from_model(first)
     ref = whipple.matrices(params)
     modes: dict[str, list[bs.LateralModes]] = {name: [] for name in lins}
-    # closed and erased however the loop ends: an interrupt's one stderr line must not follow a
-    # half-drawn bar (leave=False, as the ride's)
-    with tqdm(total=len(speeds) * len(lins), desc="linearizing", unit="speed", disable=not progress,
-              file=sys.stderr, leave=False) as bar:
+    with progress_bar(total=len(speeds) * len(lins), desc="linearizing", unit="speed", enabled=progress) as bar:
         for name, lin in lins.items():
             for v in speeds:
                 modes[name].append(lin.lateral_modes(float(v)))
