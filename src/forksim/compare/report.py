@@ -398,7 +398,7 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
         linked(f"{conv['checked'] - conv['failed']} of {conv['checked']} metrics of the edge and drop scenarios "
                f"agree at the ride's 1 ms step with 0.5 ms and 0.25 ms within {100 * conv['rel_tol']:g} % (or "
                "their unit's floor near zero; counts equal).", "The table", "convergence.md",
-               f" (and convergence.json) lists each, failures first"
+               " (and convergence.json) lists each, failures first"
                + (f"; failing: {', '.join(sorted({f['metric'] for f in conv['failures']}))}." if conv["failures"]
                   else "."))
     else:

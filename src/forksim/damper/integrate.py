@@ -830,8 +830,7 @@ def _warm_step(y, dt, x_end, v_end, P, tab, scale, sens_out, hist, wp):
 @njit(inline="always")
 def _buffer_outputs(buf, P):
     """buf[16] = the force of the states in buf[:16], buf[17] = max(0, d force / d rate)."""
-    y = buf
-    buf[BUF_FORCE] = y[IP_L] * P[K_A1] - y[IP_B] * P[K_A2] - P[K_PA] * P[K_A3]
+    buf[BUF_FORCE] = buf[IP_L] * P[K_A1] - buf[IP_B] * P[K_A2] - P[K_PA] * P[K_A3]
     buf[BUF_SENS] = max(0.0, buf[BUF_SENS])
 
 

@@ -6,7 +6,7 @@ The coupling law. With the joint's travel x_n and rate v_n at the start of step 
     K   = spring.stiffness_n_m(x_n) (clipped at 0) + K_b(x_n) + K_d
     K_d = damper.position_stiffness_n_m()          (optional: the rigid fork's lock; else 0)
     D_f = friction.friction_damping_step(v_n, w, h)  (seal friction's secant, forksim.fork.friction)
-      at the larger of |v_n| and the implicit step's predicted end rate on the curve, from
+      at the implicit step's predicted end rate on the curve, at most F_brk / |v_n|, from
         h = dt mu / (1 + dt mu D_other)            (the joint's mobility over the step: mu = (M^-1)_ff
                                                     at the ride's start, D_other = D_n - D_f)
         w = v_n + 2 Delta_{n-1} - Delta_{n-2}      (its friction-free end rate, extrapolated)

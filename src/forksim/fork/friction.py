@@ -122,7 +122,6 @@ def friction_damping(v, coulomb_n, breakout_n, breakout_velocity_m_s):
     return friction_force(s, coulomb_n, breakout_n, breakout_velocity_m_s) / s
 
 
-
 #: Iterations of the end-rate solve (safeguarded Newton; 2-4 suffice, the bound is a guard).
 _MAX_ITERATIONS = 60
 #: Its tolerance on the rate, relative to v_brk (chosen: far below any secant's sensitivity).

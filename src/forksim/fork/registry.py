@@ -17,7 +17,7 @@ the Damper protocol before it is handed to the ride.
 
 from __future__ import annotations
 
-import importlib
+import importlib.util
 import math
 from pathlib import Path
 from typing import Any, Callable, Mapping
@@ -138,7 +138,6 @@ def import_class(spec: str, choices: tuple[str, ...] | None = None) -> Any:
     `choices` (which the CLI's `resolving` makes usage, exit 2) where the path names nothing (a
     malformed path, no such module or attribute, one that is not callable); without, as a problem
     of that file's content (run time), where the module itself fails while it imports."""
-    import importlib.util
 
     def names_nothing(problem: str) -> ParameterError:
         return ParameterError(f"damper '{spec}': {problem}", choices=choices)

@@ -195,7 +195,7 @@ def lines(c: Comparison) -> list[str]:
            f"{c.simulated.max_travel_mm:g} mm:",
            f"  {'':<28}{'simulated':>11}{'measured':>11}{'meas - sim':>12}"]
     labels = {"median_travel_mm": "median travel [mm]", "p95_travel_mm": "95th percentile travel [mm]",
-              "high_speed_compression_pct": f"high-speed compression [%]",
+              "high_speed_compression_pct": "high-speed compression [%]",
               "bottom_outs_per_min": "bottom-outs per minute"}
     for k, f in c.figures.items():
         out.append(f"  {labels[k]:<28}{f['simulated']:>11.2f}{f['measured']:>11.2f}{f['difference']:>+12.2f}")

@@ -144,7 +144,7 @@ class Overlay:
 
     def _labels(self, img, t_now: float, rows) -> None:
         i = int(np.clip(np.searchsorted(self.t, t_now), 0, self.t.size - 1))
-        (ty, th), (vy, vh) = rows[0], rows[1]
+        ty, vy = rows[0][0], rows[1][0]
         _blend(img, ty + 2, 6, self.text.mask(f"travel {self.x_mm[i]:5.1f} mm"), TRAVEL_RGB)
         _blend(img, vy + 2, 6, self.text.mask(f"shaft {self.v[i]:+5.2f} m/s"), VELOCITY_RGB)
         for k, (name, on) in enumerate(self.flags):
