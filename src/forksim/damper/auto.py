@@ -40,9 +40,16 @@ def state_into(y, P, tab, out):
     """The logged values (STATE_NAMES order) of the 16-state vector y, written into out (one
     compiled call: `state()` and the ride's fused fork step both use it)."""
     q1, q3, _, _ = flows(y, P, tab)
-    cn_open = open_area(0, y[IX_VALVE[0]], P, tab) > 0.0
-    cb_open = open_area(2, y[IX_VALVE[2]], P, tab) > 0.0
-    qr = cb_open or open_area(3, y[IX_VALVE[3]], P, tab) > 0.0
+    cn_open = cb_open = rb_open = False
+    for j in (0, 2, 3):     # cn, cb, rb (the index from a loop: one compiled open_area, model.flows)
+        is_open = open_area(j, y[IX_VALVE[j]], P, tab) > 0.0
+        if j == 0:
+            cn_open = is_open
+        elif j == 2:
+            cb_open = is_open
+        else:
+            rb_open = is_open
+    qr = cb_open or rb_open
     out[0] = y[IP_B]
     out[1] = y[IP_L]
     out[2] = y[IP_U]

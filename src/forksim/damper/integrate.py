@@ -398,7 +398,8 @@ def _residual(z, zold, dt, prescribed, f_m, P, tab, ytmp, f, g):
 def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end, ydot, ws):
     """One backward-Euler step from y over dt; solution in z (both physical). Newton works
     in solver coordinates (oil potentials), starting from the predictor y + dt ydot
-    (ydot: the predictor rate; zeros for none). Returns Newton iterations, or -1.
+    (ydot: the predictor rate; zeros for none). Returns Newton iterations (0: a warm start that
+    already passed the convergence test), or -1.
 
     In prescribed mode rows 0-1 are x_m = x_end, v_m = v_end, and w (in: dy/du at the
     step start, u = the step's rate) becomes dz/du, where x_end = x_step_start + u tau_end:
@@ -451,6 +452,16 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
     have_jac = warm        # a warm start brings its factored matrix
     fresh_ok = warm
     dense = ws[_W_DENSE] != 0.0 if warm else True   # which factor: dense LU in jac, or the structured one in arw
+    if warm and norm < 0.1 * NEWTON_TOL:
+        # the warm start already passes the loop's residual test: accept it, with its
+        # sensitivity from the factored matrix it brought (as an accepted iterate's would be)
+        if prescribed:
+            w[0] = tau_end
+            w[1] = 1.0
+            _newton_solve(jac, piv, arw, dense, w)
+        for i in range(n):
+            z[i] = yt[i]
+        return 0
     for it in range(NEWTON_MAXIT):
         if not have_jac or not fresh_ok:
             # simplified Newton: the matrix is rebuilt only when convergence slows
@@ -658,20 +669,27 @@ def _jacobian_into(zs, y, dt, prescribed, P, tab, jac, dq_dx):
     dp = p_l - p_u
     for j in range(4):
         dq_dx[j] = 0.0
+    # (valve indices from loops, as in model.flows: one compiled open_area and open_area_slope)
     if dp > 0.0:
-        a_1 = open_area(0, y[4], P, tab) + open_area(2, y[8], P, tab) + P[K_ABLEED]
+        a_1 = 0.0
+        for j in (0, 2):
+            a_1 += open_area(j, y[4 + 2 * j], P, tab)
+        a_1 += P[K_ABLEED]
         qn = cd * a_1 * phi(dp, P)
         dq_dp = cd * a_1 * phi_slope(dp, P)
         ph = phi(dp, P)
-        dq_dx[0] = cd * ph * open_area_slope(0, y[4], P, tab)
-        dq_dx[2] = cd * ph * open_area_slope(2, y[8], P, tab)
+        for j in (0, 2):
+            dq_dx[j] = cd * ph * open_area_slope(j, y[4 + 2 * j], P, tab)
     else:
-        a_3 = open_area(1, y[6], P, tab) + open_area(3, y[10], P, tab) + P[K_ABLEED]
+        a_3 = 0.0
+        for j in (1, 3):
+            a_3 += open_area(j, y[4 + 2 * j], P, tab)
+        a_3 += P[K_ABLEED]
         qn = -cd * a_3 * phi(-dp, P)
         dq_dp = cd * a_3 * phi_slope(-dp, P)
         ph = phi(-dp, P)
-        dq_dx[1] = -cd * ph * open_area_slope(1, y[6], P, tab)
-        dq_dx[3] = -cd * ph * open_area_slope(3, y[10], P, tab)
+        for j in (1, 3):
+            dq_dx[j] = -cd * ph * open_area_slope(j, y[4 + 2 * j], P, tab)
     # rows g = psi - psi_old - dt beta R / V, R_l = a (a F + A_m1 v_m), R_u = b (-b F - A_s v_s),
     # F = L_l' = -qn / c, a = 1 - psi_l/beta, b = 1 - psi_u/beta, c = the upstream one of a, b
     # (cavitating model, see model.rhs); a = b = c = 1 for the literal model

@@ -192,8 +192,17 @@ def oil_pressure(psi, P):
 @njit(inline="always")
 def flows(y, P, tab):
     """(Q1, Q3, A1, A3): flow lower->upper and upper->lower, and the open areas carrying them."""
-    a1 = open_area(0, y[4], P, tab) + open_area(2, y[8], P, tab) + P[K_ABLEED]
-    a3 = open_area(1, y[6], P, tab) + open_area(3, y[10], P, tab) + P[K_ABLEED]
+    # A1 = area(cn) + area(cb) + bleed, A3 = area(rn) + area(rb) + bleed, summed in that order; the
+    # valve index comes from a loop, so numba compiles open_area once (a literal index would compile
+    # it once per value)
+    a1 = 0.0
+    for j in (0, 2):
+        a1 += open_area(j, y[4 + 2 * j], P, tab)
+    a1 += P[K_ABLEED]
+    a3 = 0.0
+    for j in (1, 3):
+        a3 += open_area(j, y[4 + 2 * j], P, tab)
+    a3 += P[K_ABLEED]
     dp = y[IP_L] - y[IP_U]
     cd = P[K_CD]
     if dp > 0.0:
