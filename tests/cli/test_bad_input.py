@@ -248,14 +248,14 @@ def test_outputs_onto_shipped_presets_and_models_are_refused(files, oracle, monk
 
 @pytest.mark.parametrize("argv", [
     ["params", "--set", "bike", "--out", "{f}.toml"],
-    ["paper", "--csv", "{f}", "--out", "{d}"],
+    ["paper", "--csv", "{f}.csv", "--out", "{d}"],
     ["terrain", "flat", "--plot", "{f}.png"],
 ])
 def test_an_existing_output_file_is_refused_without_overwrite(tmp_path, capsys, argv):
     from forksim.cli.main import main as cli
 
     target = tmp_path / "mine"
-    for path in (target, tmp_path / "mine.png", tmp_path / "mine.toml"):
+    for path in (target, tmp_path / "mine.png", tmp_path / "mine.toml", tmp_path / "mine.csv"):
         path.write_bytes(b"a file the user had")
     args = [a.format(f=target, d=tmp_path / "out") for a in argv]
     assert cli(args) == 1
@@ -263,7 +263,7 @@ def test_an_existing_output_file_is_refused_without_overwrite(tmp_path, capsys, 
     assert len(err) == 1 and "exists; give --overwrite" in err[0] and "mine" in err[0]
     assert {p.read_bytes() for p in tmp_path.glob("mine*")} == {b"a file the user had"}
     assert cli([*args, "--overwrite"]) == 0                                 # and replaced when asked
-    written = tmp_path / {"terrain": "mine.png", "params": "mine.toml"}.get(args[0], "mine")
+    written = tmp_path / {"terrain": "mine.png", "params": "mine.toml", "paper": "mine.csv"}[args[0]]
     assert written.read_bytes() != b"a file the user had"
 
 

@@ -116,6 +116,20 @@ def test_a_params_file_is_written_only_under_a_toml_name(tmp_path, oracle, argv)
     assert not (tmp_path / argv[-1]).exists()
 
 
+@pytest.mark.parametrize("argv, what, suffix", [
+    (["ride", "--duration-s", "0.1", "--out", "ride.txt"], "log", ".mcap"),
+    (["recover", "damaged.mcap", "-o", "fixed.txt"], "log", ".mcap"),
+    (["replay", "r.mcap", "--video", "r.gif"], "video", ".mp4"),
+    (["replay", "r.mcap", "--foxglove-layout", "layout.yaml"], "Foxglove layout", ".json"),
+    (["paper", "--cycles", "0.1", "--csv", "fig9.tsv"], "CSV file", ".csv"),
+    (["export", "sufni", "r.mcap", "-o", "00001.BIN"], "Sufni SST file", ".sst"),
+])
+def test_an_output_of_one_format_is_refused_under_another_name(tmp_path, oracle, argv, what, suffix):
+    # usage (2), before any work: a log named .txt would hold MCAP, a layout named .yaml JSON
+    oracle(argv, 2, f"'{argv[-1]}': a {what}'s name ends in {suffix}")
+    assert not (tmp_path / argv[-1]).exists()
+
+
 def test_params_out_writes_a_toml_name_in_any_case(tmp_path, oracle, capsys):
     from forksim.cli.main import main as cli
     from forksim.damper.params import load_params

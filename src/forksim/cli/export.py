@@ -27,7 +27,8 @@ def main(argv: list[str]) -> int:
     sp.add_argument("--json", action="store_true", help="print what was written and the setup as JSON")
     outputs.add_overwrite_flag(sp)
     args = ap.parse_args(argv)
-    outputs.output_file(args.out, inputs=[args.log], flag="--out", replace=args.overwrite)
+    outputs.output_file(args.out, inputs=[args.log], flag="--out", replace=args.overwrite,
+                        suffixes=(".sst",), what="Sufni SST file")
 
     from forksim.export import sufni as _sufni
 

@@ -46,7 +46,7 @@ def main(argv: list[str]) -> int:
                     help="the paper's literal oil model, or oil floored near its vapour pressure")
     ap.add_argument("--integrator", choices=("fast", "reference"), default="fast")
     ap.add_argument("--out", default="logs/paper", metavar="DIR", help="folder for fig9.png (default logs/paper)")
-    ap.add_argument("--csv", metavar="PATH", help="write the time series as CSV")
+    ap.add_argument("--csv", metavar="FILE.csv", help="write the time series as CSV")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     outputs.add_overwrite_flag(ap)
     a = ap.parse_args(argv)
@@ -62,7 +62,8 @@ def main(argv: list[str]) -> int:
                                                     "params file of its keys (forksim params --set paper)")
     params = load_params(a.params) if a.params else get_params_set({"lag": "paper", "onset": "paper-onset"}[a.reading])
     out_dir = outputs.output_dir(a.out, inputs=[a.params], files=["fig9.png"], flag="--out")
-    csv_path = outputs.output_file(a.csv, inputs=[a.params], flag="--csv", replace=a.overwrite) if a.csv else None
+    csv_path = (outputs.output_file(a.csv, inputs=[a.params], flag="--csv", replace=a.overwrite,
+                                    suffixes=(".csv",), what="CSV file") if a.csv else None)
     run = run_paper(params, sc, integrator=a.integrator)
     m = run.metrics
     png = plot_fig9(run, out_dir / "fig9.png",

@@ -72,10 +72,12 @@ def main(argv: list[str]) -> int:
     if args.video:
         from forksim import extras
 
-        outputs.output_file(args.video, inputs=read, flag="--video", replace=args.overwrite)
+        outputs.output_file(args.video, inputs=read, flag="--video", replace=args.overwrite,
+                            suffixes=(".mp4",), what="video")
         extras.require("video", "imageio_ffmpeg", "forksim replay --video")   # before any plot is written
     if args.foxglove_layout:
-        outputs.output_file(args.foxglove_layout, inputs=read, flag="--foxglove-layout", replace=args.overwrite)
+        outputs.output_file(args.foxglove_layout, inputs=read, flag="--foxglove-layout", replace=args.overwrite,
+                            suffixes=(".json",), what="Foxglove layout")
     if args.video:  # before anything imports mujoco, which picks its GL backend at import
         os.environ.setdefault("MUJOCO_GL", "egl")
     # the measured trace is read before anything is written: a bad --against writes nothing

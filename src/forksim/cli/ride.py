@@ -48,7 +48,7 @@ def _parser():
                     help=f"fork seal + bushing sliding friction; break-out is 1.6 times it (default {d.fork_friction_n:g})")
     ap.add_argument("--tyre-pressure-bar", type=bounded("tyre_pressure_bar"), default=d.tyre_pressure_bar,
                     help=f"tyre inflation pressure, gauge (default {d.tyre_pressure_bar:g})")
-    ap.add_argument("--out", default=None,
+    ap.add_argument("--out", default=None, metavar="FILE.mcap",
                     help="MCAP log path, never replaced (default logs/<terrain>_<fork>_s<seed>_<config digest>.mcap, "
                          "with _2, _3, ... if taken)")
     ap.add_argument("--no-log", action="store_true", help="do not write a log")
@@ -172,7 +172,8 @@ def main(argv: list[str]) -> int:
 
         log_path = args.out or default_log_name(config, fork_name=args.fork)
         outputs.output_file(log_path, inputs=[args.params, *_shipped_inputs(args.terrain)],
-                            flag="--out" if args.out else None, replace=True)   # a log: check_new_log's rule
+                            flag="--out" if args.out else None, replace=True,   # a log: check_new_log's rule
+                            suffixes=(".mcap",), what="log")
         check_new_log(log_path)
     from forksim.bike.ride import run_ride      # after the checks: its kernels take seconds to load
 
