@@ -1,11 +1,13 @@
 """Damper protocol v2 on the bike: a sensing damper is sensed once per step, before it advances,
-with the axle's acceleration along the slide axis (gravity removed), which follows the finite
-difference of the axle's velocity.
+with the axle's acceleration along the slide axis (gravity removed) over the step it advances:
+the change of the axle's velocity over that step / dt.
 
-Not to the last digit: the accelerometer reports MuJoCo's continuous-time acceleration of the
-state at the step's start, while under implicitfast the velocity step also carries the joint
-damping integrated implicitly (the fork's D = S + K dt is large when it locks), so at the hits
-the two differ by ~15 %; they agree in shape (correlation > 0.99) and where the axle is quiet."""
+MuJoCo's accelerometer reports the continuous-time acceleration of the state at the step's start,
+while under implicitfast the velocity step also carries the joint damping integrated implicitly
+(the fork's D = S + K dt is large when it locks), so at the hits the raw reading is off the
+trajectory's by ~20 % RMS at 1 ms and overstates the peak (890 against 725 m/s^2 on this ride);
+the coupling adds that implicit part back
+(ForkCoupling.step_accel_m_s2), and the reading then follows the velocity's step to 1 %."""
 
 import numpy as np
 import pytest
@@ -28,9 +30,9 @@ class RecordingDamper(LinearDamper):
         d = self.data
         # the axle's world velocity (the front hub's sensor: the hub is the lowers' origin) along
         # the slide axis (the lowers' frame z' = the joint axis), at the time mj_step1 just computed
-        v = d.sensordata[self.hub_adr:self.hub_adr + 3]
+        v = d.sensordata[self.hub_adr:self.hub_adr + 3].copy()
         axis = d.xmat[self.lowers].reshape(3, 3) @ self.axis_local
-        self.calls.append(("sense", sensors.t_s, sensors.axle_accel_m_s2, float(v @ axis)))
+        self.calls.append(("sense", sensors.t_s, sensors.axle_accel_m_s2, (v, axis)))
 
     def advance(self, dt_s, travel_m, rate_m_s):
         self.calls.append(("advance", None, None, None))
@@ -57,15 +59,20 @@ def test_a_sensing_damper_reads_the_axle_acceleration():
     sensed = [c for c in dmp.calls if c[0] == "sense"]
     t = np.array([c[1] for c in sensed])
     a = np.array([c[2] for c in sensed])
-    v_next = np.array([c[3] for c in sensed])    # axle velocity at the END of the step sensed
+    v_next = np.array([c[3][0] for c in sensed])    # the axle's world velocity at the END of the step sensed
+    axis = np.array([c[3][1] for c in sensed])      # the slide axis then
     np.testing.assert_allclose(t, np.arange(cfg.n_steps) * cfg.dt_s, atol=1e-12)
-    # finite difference of the axle velocity over the step the damper advances: a_k ~ (v_{k+1} - v_k) / dt
-    a_fd = np.diff(v_next) / cfg.dt_s
+    # the axle velocity's change over the step the damper advances, along the slide axis:
+    # a_k = (v_{k+1} - v_k) . z / dt (the axis's own turn, v . dz/dt, is not an acceleration along it)
+    a_fd = np.einsum("ij,ij->i", np.diff(v_next, axis=0), axis[1:]) / cfg.dt_s
     a_s = a[1:]
-    assert np.max(np.abs(a_s)) > 50.0            # the edges shake the axle
+    assert np.max(np.abs(a_s)) > 300.0           # the edges shake the axle
     err = a_s - a_fd
-    assert np.sqrt(np.mean(err ** 2)) < 0.2 * np.sqrt(np.mean(a_s ** 2))
-    assert np.corrcoef(a_s, a_fd)[0, 1] > 0.99
+    # to 1 % (the correction's Jacobian is the step end's, not its start's): RMS 0.25 %, worst 0.4 %
+    # of the peak, where the raw accelerometer is off by ~20 % RMS (module docstring)
+    assert np.sqrt(np.mean(err ** 2)) < 0.01 * np.sqrt(np.mean(a_s ** 2))
+    assert np.max(np.abs(err)) < 0.01 * np.max(np.abs(a_s))
+    assert np.corrcoef(a_s, a_fd)[0, 1] > 0.999
     # the best alignment is the step itself (not one step early or late)
     lagged = [np.corrcoef(a[1 + k:len(a) - 1 + k] if k < 0 else a[1 + k:], a_fd[:len(a_fd) - abs(k)])[0, 1]
               for k in (-1, 1)]

@@ -26,48 +26,73 @@ def _tau(p):
     return 1.0 / (2.0 * np.pi * p.sensor_cutoff_hz)
 
 
-@pytest.mark.parametrize("dt", [1e-3, 2.5e-4])
-def test_the_accelerometer_filter_is_the_first_order_step_response_at_any_step(dt):
-    # The input arrives at a step start and is held: the output at each later sense is
-    # a (1 - exp(-(t - t_in) / tau)) exactly, the continuous filter's, whatever the step.
-    d = ElectronicDamper()
-    tau = _tau(d.params)
-    t = np.arange(int(round(0.02 / dt))) * dt
-    t_in = 0.005
-    y = []
-    for tk in t:
-        d.sense(Sensors(t_s=float(tk), axle_accel_m_s2=80.0 if tk >= t_in - 1e-12 else 0.0))
+def _filtered(dt, signal, duration_s, params=None):
+    """The controller's filtered reading after each sense of a damper read `signal(t)` at every step start."""
+    d = ElectronicDamper(params)
+    t = np.arange(int(round(duration_s / dt))) * dt
+    y = np.empty(t.size)
+    for k, tk in enumerate(t):
+        d.sense(Sensors(t_s=float(tk), axle_accel_m_s2=float(signal(tk))))
         d.advance(dt, 0.03, 0.0)
-        y.append(d.sensor_accel_m_s2)
-        assert dict(zip(d.state_names, d.state()))["sensor_accel_m_s2"] == y[-1]
-    expected = np.where(t > t_in, 80.0 * (1.0 - np.exp(-(t - t_in) / tau)), 0.0)
-    np.testing.assert_allclose(y, expected, rtol=1e-12, atol=1e-12)
+        y[k] = d.sensor_accel_m_s2
+        assert dict(zip(d.state_names, d.state()))["sensor_accel_m_s2"] == y[k]
+    return t, y
+
+
+@pytest.mark.parametrize("dt", [1e-3, 2.5e-4])
+def test_the_accelerometer_filter_is_the_one_pole_response_to_a_ramp_exactly_at_any_step(dt):
+    # The input between two readings is the line through them (first-order hold), which a ramp is:
+    # the output at each sense is the continuous filter's, r (s - tau (1 - exp(-s / tau))) s after
+    # the ramp starts, to round-off, whatever the step.
+    tau, r, t_in = _tau(ElectronicParams()), 4000.0, 0.005
+    t, y = _filtered(dt, lambda tk: r * max(tk - t_in, 0.0), 0.02)
+    s = np.maximum(t - t_in, 0.0)
+    np.testing.assert_allclose(y, r * (s - tau * (1.0 - np.exp(-s / tau))), rtol=1e-12, atol=1e-9)
 
 
 @pytest.mark.parametrize("dt", [1e-3, 2.5e-4])
 def test_a_sinusoid_through_the_filter_has_the_gain_and_phase_of_one_pole(dt):
-    # Steady state of a 30 Hz sinusoid read at each step start and held over the step: the exact
-    # discrete transfer (1 - e) z^-1 / (1 - e z^-1), e = exp(-dt / tau), z = exp(i w dt), and within
-    # the hold's half-step delay of the continuous pole 1 / (1 + i w tau).
-    d = ElectronicDamper()
-    tau, f = _tau(d.params), 30.0
+    # Steady state of a 30 Hz sinusoid read at each step start: the exact discrete transfer of the
+    # first-order hold, (b1 z + b0) / (z - e) with e = exp(-dt / tau), c = tau / dt,
+    # b1 = 1 - c + c e, b0 = c - e - c e, z = exp(i w dt); within (w dt)^2 / 10 of the continuous
+    # pole 1 / (1 + i w tau) in gain and phase (no half-step delay: a zero-order hold lags w dt / 2).
+    tau, f = _tau(ElectronicParams()), 30.0
     w = 2 * np.pi * f
-    t = np.arange(int(round(0.5 / dt))) * dt
-    y = np.empty(t.size)
-    for k, tk in enumerate(t):
-        d.sense(Sensors(t_s=float(tk), axle_accel_m_s2=float(np.sin(w * tk))))
-        d.advance(dt, 0.03, 0.0)
-        y[k] = d.sensor_accel_m_s2
+    t, y = _filtered(dt, lambda tk: np.sin(w * tk), 0.5)
     m = t > 0.2                                                 # 60 tau: transient gone
     basis = np.c_[np.sin(w * t[m]), np.cos(w * t[m])]
     (c_s, c_c), *_ = np.linalg.lstsq(basis, y[m], rcond=None)
     h = c_s + 1j * c_c                                          # y = Im(h exp(i w t))
-    e, z = np.exp(-dt / tau), np.exp(1j * w * dt)
-    discrete = (1 - e) / z / (1 - e / z)
+    e, z, c = np.exp(-dt / tau), np.exp(1j * w * dt), tau / dt
+    discrete = ((1 - c + c * e) * z + (c - e - c * e)) / (z - e)
     continuous = 1.0 / (1.0 + 1j * w * tau)
     assert abs(h - discrete) < 1e-9
-    assert abs(h) == pytest.approx(abs(continuous), rel=(w * dt) ** 2)
-    assert np.angle(h) - np.angle(continuous) == pytest.approx(-w * dt / 2, abs=(w * dt) ** 2)
+    assert abs(h) == pytest.approx(abs(continuous), rel=(w * dt) ** 2 / 10)
+    assert np.angle(h) == pytest.approx(np.angle(continuous), abs=(w * dt) ** 2 / 10)
+
+
+def test_the_filtered_reading_at_the_samples_is_the_same_at_1_ms_and_at_0_25_ms_steps():
+    # What the 1 kHz controller samples must not depend on the ride's step: on a 40 Hz sine (a
+    # bump's band) the first-order hold's output at the common sample times differs between 1 ms
+    # and 0.25 ms steps by the input's curvature only (0.40 %), < 0.5 % of the amplitude. Holding each
+    # reading over the step after it (a zero-order hold, y' = e y + (1 - e) u, computed here on its
+    # own) lags the input by half a step, so the same two steps differ by ~8 %.
+    tau, w = _tau(ElectronicParams()), 2 * np.pi * 40.0
+    coarse, fine = 1e-3, 2.5e-4
+    t1, y1 = _filtered(coarse, lambda tk: np.sin(w * tk), 0.2)
+    t4, y4 = _filtered(fine, lambda tk: np.sin(w * tk), 0.2)
+    np.testing.assert_allclose(t4[::4], t1, atol=1e-12)
+    assert np.max(np.abs(y1 - y4[::4])) < 5e-3
+
+    def zero_order_hold(dt):
+        t = np.arange(int(round(0.2 / dt))) * dt
+        e, y, out = np.exp(-dt / tau), 0.0, []
+        for tk in t:
+            out.append(y)                       # the output at tk, before tk's reading acts
+            y = e * y + (1 - e) * np.sin(w * tk)
+        return np.array(out)
+
+    assert np.max(np.abs(zero_order_hold(coarse) - zero_order_hold(fine)[::4])) > 0.05
 
 
 @pytest.mark.parametrize("latency_s, dt", [(0.003, 1e-3), (0.025, 1e-3), (0.003, 2.5e-4), (0.0, 1e-3)])
@@ -81,11 +106,16 @@ def test_it_opens_exactly_its_latency_after_the_sample_that_sees_the_filtered_cr
     accel = np.where(t >= t_cross, a, 0.0)
     is_open, _ = _ride(d, accel, dt, np.zeros(n))
     t_open = t[np.argmax(is_open)]         # start of the first step that runs open
-    # the ride holds the step's reading from the first step start at or after the crossing; the
-    # filter's output crosses the threshold tau ln(a / (a - threshold)) later; the 1 kHz
-    # controller sees it at its next sample
+    # the first reading at or after the crossing is a, the one before 0: the filter's input ramps
+    # from 0 to a over the step before t_in (first-order hold), which leaves its output at
+    # y_in = a - a c (1 - exp(-dt / tau)), c = tau / dt; from there it rises as a - (a - y_in)
+    # exp(-s / tau) and crosses the threshold tau ln((a - y_in) / (a - threshold)) later; the
+    # 1 kHz controller sees it at its next sample
+    tau = _tau(p)
     t_in = np.ceil(t_cross / dt - 1e-9) * dt
-    t_filtered = t_in + _tau(p) * np.log(a / (a - p.threshold_m_s2))
+    y_in = a - a * tau / dt * (1.0 - np.exp(-dt / tau))
+    assert y_in < p.threshold_m_s2
+    t_filtered = t_in + tau * np.log((a - y_in) / (a - p.threshold_m_s2))
     t_sample = np.ceil(t_filtered / p.sample_period_s - 1e-9) * p.sample_period_s
     assert t_open == pytest.approx(t_sample + latency_s, abs=1e-9)
     assert not is_open[t < t_sample + latency_s - 1e-9].any()

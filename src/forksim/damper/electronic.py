@@ -18,15 +18,25 @@ So with its default circuits `electronic` is `lockout` on smooth ground and `two
 rough ground, and the comparison shows what the switching alone buys.
 
 The accelerometer: `Sensors.axle_accel_m_s2` (the lower's acceleration along the slide axis,
-gravity removed) is the model's per-step acceleration, which the ride's integrator holds over
-each step (its velocity moves by a dt); the controller reads it through the accelerometer's
-output filter, a first-order low-pass at `sensor_cutoff_hz` (an MEMS part of the kind band-
-limits its output with one RC pole before the sample: `ElectronicParams`). The filter is
-integrated exactly for the input held over each step, y(t + h) = u + (y(t) - u) exp(-h / tau),
-tau = 1 / (2 pi f_c), whatever the step h, so what the controller reads converges with the ride's
-step; a per-sample IIR would move its corner with the step, and the raw per-step acceleration
-carries one-step spikes whose size depends on the step. The filter's state is the damper's
-(`reset` clears it): it advances in `sense`, by the time since the last `sense`.
+gravity removed) is the axle's acceleration at the sense's time `t_s`: in the ride, the change of
+the axle's velocity over the step that starts at `t_s`, over dt (ForkCoupling.step_accel_m_s2),
+which for the ride's integrator (forces of the step's start state, joint damping implicit) is the
+acceleration of the state at `t_s`; the controller reads it through the accelerometer's output filter, a
+first-order low-pass at `sensor_cutoff_hz` (an MEMS part of the kind band-limits its output with
+one RC pole before the sample: `ElectronicParams`). Between two senses the filter's input is the
+straight line through their two readings (a first-order hold) and the filter is integrated exactly
+for it: with tau = 1 / (2 pi f_c), h the time between the senses and m = (u1 - u0) / h the line's
+slope, y(t + h) = u1 - tau m + (y(t) - u0 + tau m) exp(-h / tau). That is exact for an input
+linear in time whatever the step, so the output at a sample time differs between steps only by
+the input's curvature (second order in the step; tests/damper/test_electronic.py rides a ramp and
+a sine at 1 ms and 0.25 ms). Holding each reading over the step after it instead (a zero-order
+hold) delays the input by half a step, 0.5 ms at 1 ms against 0.125 ms at 0.25 ms; with MuJoCo's
+continuous-time reading in place of the step's velocity change (which overstates the hits at 1 ms),
+that moved the trigger on the comparison's up-edges by one or two 1 kHz samples and their peaks by
+4-8 % between steps (docs/convergence.md).
+A per-sample IIR would also move its corner with the step. The filter's state is the damper's
+(`reset` clears it): it advances in `sense`, by the time since the last `sense`, up to that
+sense's reading (the output at t_s includes the reading at t_s).
 
 The switch (damper protocol v2, `sense`): every `sample_period_s` the controller reads the
 filtered acceleration; a sample with |a| >= `threshold_m_s2` is a trigger. The circuit is open from
@@ -140,8 +150,7 @@ class ElectronicDamper:
         p = self.params
         t = float(sensors.t_s)
         eps = 1e-9 * max(1.0, abs(t))
-        self._filter_to(t)
-        self._accel = float(sensors.axle_accel_m_s2)      # held over the step this sense starts
+        self._filter_to(t, float(sensors.axle_accel_m_s2))
         if self._sample_due(t):
             a = self._filtered
             self._samples += 1
@@ -161,21 +170,31 @@ class ElectronicDamper:
             self._locked = True          # the oil column takes the force the fork had
             self._lock_force = self._force
 
-    def _filtered_at(self, t: float) -> float:
-        """The accelerometer filter's output at t, its input held at the last reading since the
-        last sense (the exact solution of tau y' = u - y for a constant u); the state is left as is."""
+    def _filtered_at(self, t: float, accel: float | None = None) -> float:
+        """The accelerometer filter's output at t, its input the line from the last sense's reading
+        to `accel` at t (the exact solution of tau y' = u - y for u linear in time: module docstring);
+        `accel` None holds the last reading (what a predictor can know before t's reading arrives).
+        The state is left as is."""
+        u0 = self._accel
+        u1 = u0 if accel is None else accel
         if self._filtered_s is None:
             return self._filtered
         h = t - self._filtered_s
         if h < 0.0:
             raise InputError(f"ElectronicDamper.sense: time went back from {self._filtered_s!r} s to "
                                  f"{t!r} s without a reset")
+        if h == 0.0:
+            return self._filtered
         tau = 1.0 / (2.0 * math.pi * self.params.sensor_cutoff_hz)
-        return self._accel + (self._filtered - self._accel) * math.exp(-h / tau)
+        lag = tau * (u1 - u0) / h           # tau m: how far a ramp's output trails its input
+        return u1 - lag + (self._filtered - u0 + lag) * math.exp(-h / tau)
 
-    def _filter_to(self, t: float) -> None:
-        self._filtered = self._filtered_at(t)
-        self._filtered_s = t
+    def _filter_to(self, t: float, accel: float) -> None:
+        if self._filtered_s is None:     # the first reading: the filter starts at rest, as the lower is
+            self._accel, self._filtered_s = accel, t
+            return
+        self._filtered = self._filtered_at(t, accel)
+        self._accel, self._filtered_s = accel, t
 
     def _sample_due(self, t: float) -> bool:
         return self._next_sample_s is None or t >= self._next_sample_s - 1e-9 * max(1.0, abs(t))
@@ -193,8 +212,11 @@ class ElectronicDamper:
 
     def _circuit_at(self, t: float) -> bool:
         """Whether the step starting at t runs open: what `sense` at t will decide, from the triggers
-        already sampled and the sample due at t (the filter's output there is known now: its input is
-        held until then; it acts `latency_s` later, so only a zero latency lets it change this step)."""
+        already sampled and the sample due at t. That sample acts `latency_s` later, so only a zero
+        latency lets it change this step, and then the reading at t, which has not arrived, decides
+        it: the filter is extrapolated with the last reading held, so at zero latency a crossing
+        that the new reading alone makes or unmakes is mispredicted (the step applies the other
+        circuit's force for that one step; at the default 3 ms the prediction is exact)."""
         p = self.params
         eps = 1e-9 * max(1.0, abs(t))
         triggers = list(self._pending)
@@ -218,7 +240,7 @@ class ElectronicDamper:
         self._rate = 0.0
         self._sens = 0.0
         self._opening = float(lockout_flow(self.params.locked, 0.0)[2])
-        self._accel = 0.0                # the last raw reading (the filter's input, held)
+        self._accel = 0.0                # the last sense's reading (where the filter's input line starts)
         self._filtered = 0.0             # the filter's output: at rest, as the lower is
         self._filtered_s: float | None = None
         self._samples = 0

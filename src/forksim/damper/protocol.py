@@ -60,8 +60,11 @@ class Sensors:
     """What a sensor-switched damper may read at the start of a step (SI units).
 
     t_s: simulated time.
-    axle_accel_m_s2: acceleration of the fork's lower leg (the axle) along the fork's slide axis,
-        positive toward compression, gravity removed: what an accelerometer on the lower reads.
+    axle_accel_m_s2: acceleration of the fork's lower leg (the axle) along the fork's slide axis
+        at t_s, positive toward compression, gravity removed: what an accelerometer on the lower
+        reads. The ride gives the axle velocity's change over the step starting at t_s, over dt
+        (the acceleration of its start state, as the ride's integrator applies it:
+        forksim.fork.coupling.ForkCoupling.step_accel_m_s2).
     """
 
     t_s: float

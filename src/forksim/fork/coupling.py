@@ -71,7 +71,7 @@ Python members: any spring, any damper (a user's plugin, the passive dampers). V
 dampers (`forksim.damper.protocol.SensingDamper`) are sensed once per step before
 `advance`: `Sensors(t_s, axle_accel_m_s2)`, the axle's acceleration along the slide axis
 (positive toward compression, gravity removed) from the accelerometer named when the
-coupling was made. For the auto-tuning damper on a built-in spring (exact types) the
+coupling was made, as the step's velocity change (step_accel_m_s2). For the auto-tuning damper on a built-in spring (exact types) the
 coupling also has a compiled mode, `compiled()`: the same arithmetic in compiled functions
 (`fork_step`) that the ride's compiled kernel calls, on the same arrays; the
 spring laws are forksim.fork.springs' own compiled ones, the damper steps the damper's own
@@ -405,6 +405,8 @@ class ForkCoupling:
             if int(sensor.type[0]) != mujoco.mjtSensor.mjSENS_ACCELEROMETER:
                 raise ParameterError(f"fork coupling: sensor '{accelerometer}' is not an accelerometer")
             self._accel = (int(sensor.adr[0]) + 2, int(sensor.objid[0]))
+            self._jac_site = np.zeros((3, model.nv))     # the sensor site's Jacobian (step_accel_m_s2)
+        self._qvel_start = data.qvel.copy()              # every dof's velocity at the step's start
         if self._sensing and self._accel is None:
             raise ParameterError(f"damper {self.damper_name} reads sensors (sense()), but this fork has no "
                                  f"accelerometer to feed it")
@@ -446,6 +448,7 @@ class ForkCoupling:
         self._update_forces(0.0)
         self._fstate[:] = 0.0                                   # no last step: predict at the rate now
         self._fstate[FSTATE.rate_prev_m_s] = self.rate_m_s
+        self._qvel_start[:] = self.data.qvel
         self._set_force(self.travel_m, self.rate_m_s, compensate=False)
 
     def step(self, n: int, row: np.ndarray | None) -> None:
@@ -559,7 +562,8 @@ class ForkCoupling:
         t = t0 + dt
         d = self.damper
         if self._sensing:
-            self._call("sense", d.sense, Sensors(t_s=t0, axle_accel_m_s2=self.axle_accel_m_s2()), time_s=t)
+            self._call("sense", d.sense, Sensors(t_s=t0, axle_accel_m_s2=self.step_accel_m_s2(dt)), time_s=t)
+            self._qvel_start[:] = self.data.qvel
         self._call("advance", d.advance, dt, self._damper_travel(x), v, time_s=t)
         self._update_forces(t)
 
@@ -652,6 +656,27 @@ class ForkCoupling:
         z = self.data.site_xmat[site]
         g = self.model.opt.gravity
         return float(self.data.sensordata[adr] + g[0] * z[2] + g[1] * z[5] + g[2] * z[8])
+
+    def step_accel_m_s2(self, dt_s: float) -> float:
+        """The axle's mean acceleration along the slide axis over the step just ridden (its velocity's
+        change over the step / dt_s, toward compression), what a sensing damper is given: the
+        accelerometer's reading (axle_accel_m_s2) with the velocity step's implicit part added,
+        z . J_site (dqvel / dt - qacc), J_site the sensor site's translational Jacobian and qacc
+        MuJoCo's continuous-time acceleration the reading was computed from. The step's velocity
+        change is what the ride's trajectory does: under implicitfast it also carries the joint
+        damping integrated implicitly, large when the fork locks (D = S + K dt), so at the hits the
+        reading overstates it by up to twice at 1 ms and by less at finer steps, a step-dependent
+        bias that moved the electronic damper's trigger by a sample (docs/convergence.md). The
+        difference is taken with the site's Jacobian and axis as they are now (the step's start or
+        end: O(dt) on a correction that is itself O(D dt / m)). Held over its step, this input gives
+        the ride's exact velocity change, so a filter integrated exactly over the held input follows
+        the trajectory whatever the step (tests/bike/test_ride_sensing.py)."""
+        adr, site = self._accel
+        mujoco.mj_jacSite(self.model, self.data, self._jac_site, None, site)
+        z = self.data.site_xmat[site]
+        implicit = (self.data.qvel - self._qvel_start) / dt_s - self.data.qacc
+        along = z[2] * self._jac_site[0] + z[5] * self._jac_site[1] + z[8] * self._jac_site[2]
+        return self.axle_accel_m_s2() + float(along @ implicit)
 
     # --- the compiled mode ---------------------------------------------------------------------
     def compiled(self) -> CompiledFork:
