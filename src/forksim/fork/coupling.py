@@ -405,7 +405,9 @@ class ForkCoupling:
             if int(sensor.type[0]) != mujoco.mjtSensor.mjSENS_ACCELEROMETER:
                 raise ParameterError(f"fork coupling: sensor '{accelerometer}' is not an accelerometer")
             self._accel = (int(sensor.adr[0]) + 2, int(sensor.objid[0]))
-            self._jac_site = np.zeros((3, model.nv))     # the sensor site's Jacobian (step_accel_m_s2)
+            # step_accel_m_s2's work arrays and views, bound once (it runs every step)
+            self._jac_site, self._dq, self._jdq = np.zeros((3, model.nv)), np.zeros(model.nv), np.zeros(3)
+            self._qacc, self._site_xmat = data.qacc, data.site_xmat
         self._qvel_start = data.qvel.copy()              # every dof's velocity at the step's start
         if self._sensing and self._accel is None:
             raise ParameterError(f"damper {self.damper_name} reads sensors (sense()), but this fork has no "
@@ -563,7 +565,7 @@ class ForkCoupling:
         d = self.damper
         if self._sensing:
             self._call("sense", d.sense, Sensors(t_s=t0, axle_accel_m_s2=self.step_accel_m_s2(dt)), time_s=t)
-            self._qvel_start[:] = self.data.qvel
+            self._qvel_start[:] = self._qvel
         self._call("advance", d.advance, dt, self._damper_travel(x), v, time_s=t)
         self._update_forces(t)
 
@@ -671,12 +673,14 @@ class ForkCoupling:
         end: O(dt) on a correction that is itself O(D dt / m)). Held over its step, this input gives
         the ride's exact velocity change, so a filter integrated exactly over the held input follows
         the trajectory whatever the step (tests/bike/test_ride_sensing.py)."""
-        adr, site = self._accel
+        site = self._accel[1]
         mujoco.mj_jacSite(self.model, self.data, self._jac_site, None, site)
-        z = self.data.site_xmat[site]
-        implicit = (self.data.qvel - self._qvel_start) / dt_s - self.data.qacc
-        along = z[2] * self._jac_site[0] + z[5] * self._jac_site[1] + z[8] * self._jac_site[2]
-        return self.axle_accel_m_s2() + float(along @ implicit)
+        dq, jdq, z = self._dq, self._jdq, self._site_xmat[site]
+        np.subtract(self._qvel, self._qvel_start, out=dq)
+        dq /= dt_s
+        dq -= self._qacc                                     # the step's implicit part, per dof
+        np.dot(self._jac_site, dq, out=jdq)                  # ... at the site, world frame
+        return self.axle_accel_m_s2() + float(z[2] * jdq[0] + z[5] * jdq[1] + z[8] * jdq[2])
 
     # --- the compiled mode ---------------------------------------------------------------------
     def compiled(self) -> CompiledFork:
