@@ -71,8 +71,8 @@ Python members: any spring, any damper (a user's plugin, the passive dampers). V
 dampers (`forksim.damper.protocol.SensingDamper`) are sensed once per step before
 `advance`: `Sensors(t_s, axle_accel_m_s2)`, the axle's acceleration along the slide axis
 (positive toward compression, gravity removed) from the accelerometer named when the
-coupling was made, as the step's velocity change (step_accel_m_s2). For the auto-tuning damper on a built-in spring (exact types) the
-coupling also has a compiled mode, `compiled()`: the same arithmetic in compiled functions
+coupling was made, as the step's velocity change (step_accel_m_s2). For the auto-tuning
+damper on a built-in spring (exact types) the coupling also has a compiled mode, `compiled()`: the same arithmetic in compiled functions
 (`fork_step`) that the ride's compiled kernel calls, on the same arrays; the
 spring laws are forksim.fork.springs' own compiled ones, the damper steps the damper's own
 (`predict_buffer` and `advance_from_prediction`, what AutoTuningDamper.predict and .advance call,
@@ -670,9 +670,10 @@ class ForkCoupling:
         reading overstates it by up to twice at 1 ms and by less at finer steps, a step-dependent
         bias that moved the electronic damper's trigger by a sample (docs/convergence.md). The
         difference is taken with the site's Jacobian and axis as they are now (the step's start or
-        end: O(dt) on a correction that is itself O(D dt / m)). Held over its step, this input gives
-        the ride's exact velocity change, so a filter integrated exactly over the held input follows
-        the trajectory whatever the step (tests/bike/test_ride_sensing.py)."""
+        end: O(dt) on a correction that is itself O(D dt / m)); it follows the finite difference of
+        the axle's velocity to 0.25 % RMS (tests/bike/test_ride_sensing.py). The ride's forces over
+        the step are its start state's, so this is the acceleration at the step's start as the
+        trajectory takes it (what forksim.damper.electronic reads as its reading at t_s)."""
         site = self._accel[1]
         mujoco.mj_jacSite(self.model, self.data, self._jac_site, None, site)
         dq, jdq, z = self._dq, self._jdq, self._site_xmat[site]
