@@ -72,8 +72,9 @@ dampers (`forksim.damper.protocol.SensingDamper`) are sensed once per step befor
 `advance`: `Sensors(t_s, axle_accel_m_s2)`, the axle's acceleration along the slide axis
 (positive toward compression, gravity removed) from the accelerometer named when the
 coupling was made, as the step's velocity change (step_accel_m_s2). For the auto-tuning
-damper on a built-in spring (exact types) the coupling also has a compiled mode, `compiled()`: the same arithmetic in compiled functions
-(`fork_step`) that the ride's compiled kernel calls, on the same arrays; the
+damper on a built-in spring (exact types) the coupling also has a compiled mode,
+`compiled()`: the same arithmetic in compiled functions (`fork_step`) that the ride's
+compiled kernel calls, on the same arrays; the
 spring laws are forksim.fork.springs' own compiled ones, the damper steps the damper's own
 (`predict_buffer` and `advance_from_prediction`, what AutoTuningDamper.predict and .advance call,
 on the damper's own buffers: the real step starts from the prediction, forksim.damper.integrate).
