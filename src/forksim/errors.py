@@ -73,7 +73,7 @@ class OutputError(ForksimError):
 
 
 class CalibrationError(ForksimError):
-    """A fit did not converge or missed its targets by more than the tolerance."""
+    """A fit missed its targets by more than the tolerance."""
 
     def __init__(self, problem: str, *, evaluations: int, worst_residual: float | None):
         self.problem, self.evaluations, self.worst_residual = problem, evaluations, worst_residual

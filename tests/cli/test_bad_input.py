@@ -152,8 +152,25 @@ def test_calibrate_refuses_a_curve_it_cannot_fit(files, oracle, body, needles):
 
 
 def test_calibrate_a_fit_that_does_not_converge_writes_nothing(files, oracle, capsys):
-    oracle(["calibrate", "--max-evaluations", "3", "--out", "fit.toml"], 1, "did not converge in 3 evaluations")
+    # a tolerance the shipped set does not meet and 3 evaluations cannot reach
+    oracle(["calibrate", "--max-evaluations", "3", "--tolerance", "1e-9", "--out", "fit.toml"], 1,
+           "more than the tolerance", "did not converge in 3 evaluations")
     assert not (files / "fit.toml").exists()
+
+
+def test_calibrate_accepts_a_fit_within_tolerance_before_the_optimizer_stops(files, capsys, monkeypatch):
+    # the shipped paper set already meets the Fig. 9 targets: 3 evaluations cannot converge the
+    # simplex, but the fit is what was asked for, so it is written (the optimizer's state is reported)
+    import json
+
+    from forksim.cli.main import main as cli
+
+    monkeypatch.chdir(files)
+    assert cli(["calibrate", "--max-evaluations", "3", "--out", "fit.toml", "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["success"] is False and s["problem"] is None
+    assert max(abs(r) for r in s["relative_residuals"].values()) <= 0.05
+    assert (files / "fit.toml").exists()
 
 
 def test_calibrate_max_evaluations_is_a_hard_bound(files, capsys, monkeypatch):
@@ -163,7 +180,8 @@ def test_calibrate_max_evaluations_is_a_hard_bound(files, capsys, monkeypatch):
     from forksim.damper.params import load_params
 
     monkeypatch.chdir(files)
-    for argv in (["--max-evaluations", "3"], ["--dyno", "d.csv", "--max-evaluations", "3"]):
+    for argv in (["--max-evaluations", "3", "--tolerance", "1e-9"],
+                 ["--dyno", "d.csv", "--max-evaluations", "3", "--tolerance", "1e-9"]):
         assert cli(["calibrate", *argv, "--force", "--overwrite", "--out", "fit.toml", "--json"]) == 0
         s = json.loads(capsys.readouterr().out)
         assert s["evaluations"] == 3 and s["success"] is False and s["problem"]

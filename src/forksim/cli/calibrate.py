@@ -61,6 +61,8 @@ def main(argv: list[str]) -> int:
                   f"residual {100 * res.residuals[k]:+.2f} %")
         for k, v0, v1 in zip(res.names, res.start, res.fitted):
             print(f"  {k:<20} {v0:.6g} -> {v1:.6g}")
+        print(f"{res.evaluations} evaluations; the optimizer "
+              + ("converged" if res.success else "stopped on its budget, before its own stopping test"))
     if problem and not a.force:
         res.check(a.tolerance)       # CalibrationError: one line, exit 1, nothing written
     outputs.write_text(out, dump_params(res.params.replace(name=f"{start.name}-calibrated")))

@@ -20,8 +20,10 @@ Two kinds of targets:
 Residuals are relative errors; parameters are fitted in log space (all positive).
 Every evaluation counts against `max_evaluations`, a hard bound; the result is the best
 point seen, with `success` only if the optimizer converged within the bound.
-`FitResult.check(tolerance)` refuses a fit that did not converge or misses a target by
-more than the tolerance (DEFAULT_TOLERANCE), which is what `forksim calibrate` exits 1 on.
+`FitResult.check(tolerance)` refuses a fit that misses a target by more than the tolerance
+(DEFAULT_TOLERANCE), saying whether the optimizer had converged; that is what `forksim
+calibrate` exits 1 on. A fit within the tolerance is accepted even if the optimizer's own
+stopping test was not reached within the budget.
 """
 
 from __future__ import annotations
@@ -128,19 +130,23 @@ class FitResult:
         return worst if math.isfinite(worst) else math.inf
 
     def problem(self, tolerance: float = DEFAULT_TOLERANCE) -> str | None:
-        """Why the fit is not good enough (did not converge, or misses a target), or None."""
+        """Why the fit is not good enough, or None: it is when every target is met within
+        `tolerance`, whether or not the optimizer's own stopping test was reached in the budget
+        (the fits are not unique: the simplex can wander along a valley where every target is
+        met, docs/damper.md)."""
+        if self.worst_residual <= tolerance:
+            return None
+        key = max(self.residuals, key=lambda k: abs(self.residuals[k]) if math.isfinite(self.residuals[k])
+                  else math.inf)
+        missed = (f"the fit misses {key} by {100 * self.residuals[key]:+.3g} %, more than the tolerance "
+                  f"{100 * tolerance:g} %")
         if not self.success:
-            return (f"the fit did not converge in {self.evaluations} evaluations (worst residual "
-                    f"{100 * self.worst_residual:.3g} %); raise --max-evaluations, or --force to write it anyway")
-        if not self.worst_residual <= tolerance:
-            key = max(self.residuals, key=lambda k: abs(self.residuals[k]) if math.isfinite(self.residuals[k])
-                      else math.inf)
-            return (f"the fit misses {key} by {100 * self.residuals[key]:+.3g} %, more than the tolerance "
-                    f"{100 * tolerance:g} %; --force writes it anyway")
-        return None
+            return (f"{missed}, and did not converge in {self.evaluations} evaluations; raise "
+                    f"--max-evaluations, or --force to write it anyway")
+        return f"{missed}; --force writes it anyway"
 
     def check(self, tolerance: float = DEFAULT_TOLERANCE) -> None:
-        """Raise CalibrationError unless the fit converged and meets every target within tolerance."""
+        """Raise CalibrationError unless the fit meets every target within tolerance (`problem`)."""
         p = self.problem(tolerance)
         if p:
             raise CalibrationError(p, evaluations=self.evaluations, worst_residual=self.worst_residual)
