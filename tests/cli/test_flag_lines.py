@@ -156,3 +156,9 @@ def test_an_os_refusal_of_a_file_names_its_folder_not_the_probe(tmp_path, oracle
         open("/proc/forksim-test-probe", "x").close()
     oracle(["params", "--out", "/proc/x.toml"], 1, f"--out /proc/x.toml: cannot create a file in /proc: "
                                                    f"{os_says.value.strerror}")
+
+
+def test_a_dyno_header_mapped_twice_is_usage(tmp_path, oracle):
+    (tmp_path / "d.csv").write_text("Speed,Load\n0.5,300\n1.0,500\n")
+    oracle(["calibrate", "--dyno", "d.csv", "--columns", "Speed=velocity_m_s,Load=force_kn,load=force_n"], 2,
+           "--columns", "header 'load' given twice (load=force_kn and load=force_n)")

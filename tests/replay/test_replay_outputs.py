@@ -69,6 +69,34 @@ def test_video_renders_every_frame_of_the_logged_poses(ride_log, tmp_path):
     assert all(f.std() > 5 for f in frames)  # the bike and terrain are drawn, not a black screen
 
 
+@pytest.mark.skipif(shutil.which("ffmpeg") is None and not __import__("importlib").util.find_spec("imageio_ffmpeg"),
+                    reason="replay --video needs imageio-ffmpeg (or an ffmpeg binary)")
+def test_an_interrupted_render_leaves_no_partial_video(ride_log, tmp_path, monkeypatch):
+    # Ctrl-C on the third frame of a real render: no MP4 under the name, nothing beside it, and a
+    # video that was there (--overwrite) is the one that stays
+    from forksim.replay import video as V
+
+    frame, calls = V.VideoScene.frame, []
+
+    def interrupted(self, t):
+        calls.append(t)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return frame(self, t)
+
+    monkeypatch.setattr(V.VideoScene, "frame", interrupted)
+    out = tmp_path / "ride.mp4"
+    args = ["replay", str(ride_log), "--video", str(out), "--fps", "10", "--width-px", "96", "--height-px", "64",
+            "--no-progress"]
+    with pytest.raises(KeyboardInterrupt):
+        V.render_video(forksim.log.read(ride_log), out, fps=10, width_px=96, height_px=64, progress=False)
+    assert list(tmp_path.iterdir()) == []
+    out.write_bytes(b"the video I had")
+    calls.clear()
+    assert cli([*args, "--overwrite"]) == 130           # the verb's Ctrl-C exit
+    assert out.read_bytes() == b"the video I had" and list(tmp_path.iterdir()) == [out]
+
+
 def test_the_traces_shade_the_spans_the_summary_counts_as_locked_out(default_ride_log, tmp_path, monkeypatch):
     # the shading is the one rule applied to the fork's travel: its spans add up to the summary's
     # locked-out share (it was once given the shaft velocity)

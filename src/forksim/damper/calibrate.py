@@ -298,6 +298,9 @@ def parse_columns(text: str | None) -> dict[str, str]:
         if not sep or not name or known not in DYNO_COLUMNS:
             raise ParameterError(f"expected HEADER=COLUMN pairs with COLUMN one of {', '.join(DYNO_COLUMNS)}, "
                                  f"got {item.strip()!r}", choices=DYNO_COLUMNS)
+        if name.lower() in out:      # the later pair would silently win (headers match case-blind)
+            raise ParameterError(f"header {name!r} given twice ({name}={out[name.lower()]} and {item.strip()})",
+                                 choices=DYNO_COLUMNS)
         out[name.lower()] = known
     return out
 

@@ -23,6 +23,7 @@ import pathlib
 import mujoco
 import numpy as np
 
+from forksim import outputs
 from forksim.errors import LogError
 from forksim.bike.logscene import model_from_bytes
 from forksim.log.writer import MODEL_ATTACHMENT, TERRAIN_ATTACHMENT
@@ -259,13 +260,15 @@ def render_video(log, out_path, *, fps: float = 30.0, width_px: int = 640, heigh
     out = pathlib.Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
-        writer = _ffmpeg_writer(out, width_px, height_px, fps)
-        try:
-            with progress_bar(times, desc="render", unit="frame", enabled=progress) as frames:
-                for t in frames:
-                    writer.send(np.ascontiguousarray(scene.frame(float(t))).tobytes())
-        finally:
-            writer.close()
+        # whole or not at all: a ride interrupted mid-render leaves no half-written MP4 under its name
+        with outputs.replacing(out) as tmp:
+            writer = _ffmpeg_writer(tmp, width_px, height_px, fps)
+            try:
+                with progress_bar(times, desc="render", unit="frame", enabled=progress) as frames:
+                    for t in frames:
+                        writer.send(np.ascontiguousarray(scene.frame(float(t))).tobytes())
+            finally:
+                writer.close()
     finally:
         scene.close()
     return int(times.size)
