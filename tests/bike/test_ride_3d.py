@@ -23,3 +23,17 @@ def test_stays_upright_and_on_course(terrain, start_x_m, duration_s, seed):
     assert s["max_abs_lateral_offset_m"] < 0.5 * ON_COURSE_M + 0.25
     assert s["distance_m"] > 0.7 * cfg.speed_m_s * duration_s  # and it kept riding
     assert UPRIGHT_LEAN_RAD > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("posture", ["standing", "seated"])
+def test_balances_at_the_lowest_speed_a_ride_accepts(posture):
+    # RideConfig's speed_m_s floor is where the rider's balance was measured to hold: it must
+    # keep the bike upright there on the default course (at 1.5 m/s it falls after 16-18 s)
+    from forksim.schema import rule_of
+
+    lowest = rule_of(RideConfig, "speed_m_s").ge
+    cfg = RideConfig(speed_m_s=lowest, posture=posture, duration_s=30.0)
+    s = run_ride(cfg, progress=False).summary
+    assert s["upright"] and s["on_course"], s
+    assert s["distance_m"] > 0.7 * lowest * cfg.duration_s

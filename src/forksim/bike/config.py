@@ -43,8 +43,12 @@ class RideConfig:
                                doc="0 = steady drive torque (no crank harmonics)")
     power_w: float = param(150.0, ge=0.0, le=1500.0, why="chosen: about an elite sprinter's peak",
                            doc="feed-forward pedalling power; the speed PI trims it")
-    speed_m_s: float = param(5.0, ge=1.0, le=15.0,
-                             why="chosen: the balance controller's range; 15 m/s is 54 km/h", doc="target speed")
+    # measured (2026-12-17): at 1.5 m/s the rider's balance loses the bike after 16-18 s on flat and
+    # mixed-trail (seeds 0-1), 1.8 m/s holds on flat, 2 m/s holds 60 s on the default course seated
+    # and standing
+    speed_m_s: float = param(5.0, ge=2.0, le=15.0,
+                             why="measured: below 2 m/s the rider's balance loses the bike within ~20 s; "
+                                 "15 m/s is 54 km/h", doc="target speed")
     duration_s: float = param(60.0, ge=0.001, le=3600.0, why="chosen: one simulated hour bounds a ride's work")
     dt_s: float = param(0.001, ge=1e-5, le=2e-3, why="chosen: the damper and tyre are validated at 1 ms steps "
                                                      "and below")
