@@ -57,7 +57,7 @@ def test_a_ride_never_replaces_an_existing_log(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("argv,needle", [
-    (["--speed-m-s", "-3"], "--speed-m-s: must be in [1, 15], got -3"),
+    (["--speed-m-s", "-3"], "--speed-m-s: must be in [2, 15], got -3"),
     (["--duration-s", "abc"], "--duration-s: expected a number, got 'abc'"),
     (["--duration-s", "1e9"], "--duration-s: must be in [0.001, 3600], got 1e+09"),
     (["--bogus"], "--bogus: unknown argument"),

@@ -167,7 +167,7 @@ def test_the_summary_reports_the_motion_rule_beside_the_valve_flag():
     # share of the samples the rule judges (all but the first window's)
     judged = n - W / DT
     assert s["locked_fraction"] == pytest.approx((n // 2 + (BAND / 0.1 - W) / DT) / judged, abs=2 / n)
-    assert s["locked_out_fraction"] == pytest.approx(800 / n)                 # the valve flag: its own figure
+    assert s["lock_valve_fraction"] == pytest.approx(800 / n)                 # the valve flag: its own figure
 
 
 @pytest.mark.parametrize("duration_s", [0.5, 3.0, 60.0])

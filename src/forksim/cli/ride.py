@@ -120,7 +120,7 @@ def _format(summary: dict, log_path: str | None) -> str:
         lines.append(f"  {'locked out':<15} n/a (a ride shorter than the rule's {LOCKED_MIN_S * 1e3:.0f} ms window)")
     else:
         lines.append(f"  {'locked out':<15} {100 * lk:7.1f} % of the time (fork did not move)")
-    for key, label in (("locked_out_fraction", "lockout valve"), ("qr_open_fraction", "QR valve open")):
+    for key, label in (("lock_valve_fraction", "lockout valve"), ("qr_open_fraction", "QR valve open")):
         v = s.get(key)
         lines.append(f"  {label:<15} {'n/a' if v is None else f'{100 * v:7.1f} % of the time'}")
     if "outcome" in s:

@@ -62,7 +62,7 @@ def summarize(telemetry: Mapping[str, Mapping[str, np.ndarray]], config: Mapping
         if "front_rim_n" in tire:
             out["rim_strikes"] = sum(ev.rim_strikes(tire[f"{w}_rim_n"]) for w in ev.RIM_WHEELS)
     dm = telemetry.get("/damper", {})
-    for key, name in (("locked_out", "locked_out_fraction"), ("qr_open", "qr_open_fraction")):
+    for key, name in (("locked_out", "lock_valve_fraction"), ("qr_open", "qr_open_fraction")):
         if key in dm and np.asarray(dm[key]).size:
             out[name] = float(np.mean(ev.flag(dm[key])))
         else:
