@@ -132,10 +132,12 @@ def test_it_stays_open_for_its_hold_time_after_the_last_trigger_then_relocks():
     bump = ((t >= 0.1) & (t < 0.11)) | ((t >= 0.25) & (t < 0.26))
     accel = np.where(bump, -80.0, 3.0)                     # two 10 ms bumps on a rough floor
     is_open, _ = _ride(d, accel, dt, np.zeros(n))
-    # what the controller reads at each sense: the held input through exp(-dt / tau)
-    e, y = np.exp(-dt / _tau(p)), np.zeros(n)
+    # what the controller reads at each sense: the line between readings through the pole
+    tau = _tau(p)
+    e, y = np.exp(-dt / tau), np.zeros(n)
     for k in range(1, n):
-        y[k] = accel[k - 1] + (y[k - 1] - accel[k - 1]) * e
+        lag = tau * (accel[k] - accel[k - 1]) / dt
+        y[k] = accel[k] - lag + (y[k - 1] - accel[k - 1] + lag) * e
     triggers = t[np.abs(y) >= p.threshold_m_s2]
     assert triggers[0] > 0.1 and triggers[-1] > 0.26       # the filter lags the raw bumps
     opened = t[is_open]

@@ -67,9 +67,10 @@ def test_the_electronic_predicts_the_circuit_its_next_step_runs_in(latency_s):
     d.reset(0.03)
     dt, v = 1e-3, 0.4
     t = 0.0
-    # a 200 m/s^2 reading at t = 1 ms, held for a step: the filtered reading crosses the threshold
+    # a 200 m/s^2 reading at t = 1 ms, 0 before and after: the filtered reading crosses the threshold
     # by the 2 ms sample, which opens the circuit the latency later (at zero latency, the step
-    # that sample starts: the predictor knows the filter's output there from its held input)
+    # that sample starts: the predictor extrapolates the filter with the last reading held, and here
+    # the next reading does not move the crossing)
     for n in range(12):
         d.sense(Sensors(t_s=t, axle_accel_m_s2=200.0 if n == 1 else 0.0))
         d.advance(dt, 0.03, v)
