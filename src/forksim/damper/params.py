@@ -33,6 +33,31 @@ PRESSURE_WHY = "chosen: 100 MPa, 30 times a shock absorber's gas charge"
 BULK_MODULUS_WHY = ("chosen around Table I's 1.49 GPa: below 0.1 GPa the oil is mostly entrained air, "
                     "above 10 GPa stiffer than any oil")
 DENSITY_WHY = "chosen: any liquid a damper could hold (fork oils are 820-900 kg/m3)"
+# Upper bounds on the leg's sizes, masses, springs and dampings, chosen generously: areas and lengths
+# are the widest and longest bicycle fork's (gravity 3 g), the others at least 10 times every shipped set's value,
+# and what the calibration fits (valve preloads, open areas and
+# dampings, V_t0) stays inside them over its whole reach (e^4 = 55 times its start), so a typo
+# (cn.preload_n = 1e30) is refused naming its key instead of running to a divergence.
+MAX_AREA_M2 = 1.3e-3
+AREA_WHY = "chosen: a 40 mm bore, wider than any bicycle fork's (Table I's piston is 22 mm)"
+MAX_OPEN_AREA_M2 = 0.05
+OPEN_AREA_WHY = "chosen: 100 x the largest shipped fully-open area (4.6 cm2), beyond the fit's e^4 reach"
+MAX_LENGTH_M = 0.3
+LENGTH_WHY = "chosen: 1.5 x a downhill fork's 200 mm travel"
+MAX_VOLUME_M3 = 0.02
+VOLUME_WHY = "chosen: 20 litres, 100 x the largest shipped chamber (V_t0, 0.19 L), beyond the fit's e^4 reach"
+MAX_MASS_KG = 10.0
+MASS_WHY = "chosen: a whole bicycle fork weighs 1.5-3 kg"
+MAX_FORCE_N = MAX_PRESSURE_PA * MAX_AREA_M2
+FORCE_WHY = "chosen: 100 MPa on the 40 mm bore; a valve preloaded more never opens"
+MAX_SPRING_N_M = 1.0e7
+SPRING_WHY = "chosen: 1000 x a coil fork's 10 N/mm spring (Table I's valve springs are 1-1.4 N/m)"
+MAX_DAMPING_N_S_M = 1.0e6
+DAMPING_WHY = "chosen: 1000 x the stiffest shipped valve's 1.2e3 N s/m"
+MAX_GRAVITY_M_S2 = 30.0
+GRAVITY_WHY = "chosen: 3 x standard gravity"
+MAX_STOP_FREQUENCY_RAD_S = 1.0e6
+STOP_WHY = "chosen: 33 x the shipped 3e4 rad/s"
 
 
 def _positive(doc: str = "", **kw):
@@ -58,12 +83,12 @@ class ValveParams:
     m2) breakpoints: linear between them, zero below the first, constant above the last.
     """
 
-    mass_kg: float = _positive()
-    spring_n_m: float = _non_negative()
-    damping_n_s_m: float = _non_negative()
-    preload_n: float = _non_negative()
-    stroke_m: float = _positive()
-    pressure_area_m2: float = _positive()
+    mass_kg: float = _positive(le=MAX_MASS_KG, why=MASS_WHY)
+    spring_n_m: float = _non_negative(le=MAX_SPRING_N_M, why=SPRING_WHY)
+    damping_n_s_m: float = _non_negative(le=MAX_DAMPING_N_S_M, why=DAMPING_WHY)
+    preload_n: float = _non_negative(le=MAX_FORCE_N, why=FORCE_WHY)
+    stroke_m: float = _positive(le=MAX_LENGTH_M, why=LENGTH_WHY)
+    pressure_area_m2: float = _positive(le=MAX_AREA_M2, why=AREA_WHY)
     open_area_table: tuple[tuple[float, float], ...] = param(kind="pairs", doc="[displacement m, area m2] pairs")
     name: str = "valve"               # its key in DamperParams (cn, rn, cb, rb); not a TOML key
 
@@ -84,8 +109,8 @@ class ValveParams:
                 raise bad(f"point {i}: displacement must be in [0, stroke_m = {self.stroke_m:g}], got {x:g}")
             if not x > prev:
                 raise bad(f"displacements must increase, got {x:g} after {prev:g}")
-            if a < 0.0:
-                raise bad(f"point {i}: area must be >= 0, got {a:g}")
+            if not 0.0 <= a <= MAX_OPEN_AREA_M2:
+                raise bad(f"point {i}: area must be in [0, {MAX_OPEN_AREA_M2:g}] m2 ({OPEN_AREA_WHY}), got {a:g}")
             prev = x
         if max(a for _, a in table) <= 0.0:
             raise bad("must open (some area > 0), got all zero")
@@ -111,23 +136,23 @@ class DamperParams:
     """The damper leg: piston, film, four chambers, four valves, oil and gas."""
 
     # main piston (paper III.C); in the bike its mass belongs to MuJoCo's body
-    piston_mass_kg: float = _positive()
-    piston_area_top_m2: float = _positive("A_m1, faces the lower (oil) chamber")
-    piston_area_bottom_m2: float = _positive("A_m2, faces the bottom (air) chamber")
-    rod_area_m2: float = _positive("A_m3 = A_m1 - A_m2, at atmosphere")
-    piston_damping_n_s_m: float = _non_negative("C_m")
-    main_spring_n_m: float = _non_negative("k_m (the other leg; 0 in the paper scenario)")
-    piston_stroke_m: float = _positive("usable compression from x_m = 0")
-    piston_extension_m: float = _non_negative("usable extension below x_m = 0")
+    piston_mass_kg: float = _positive(le=MAX_MASS_KG, why=MASS_WHY)
+    piston_area_top_m2: float = _positive("A_m1, faces the lower (oil) chamber", le=MAX_AREA_M2, why=AREA_WHY)
+    piston_area_bottom_m2: float = _positive("A_m2, faces the bottom (air) chamber", le=MAX_AREA_M2, why=AREA_WHY)
+    rod_area_m2: float = _positive("A_m3 = A_m1 - A_m2, at atmosphere", le=MAX_AREA_M2, why=AREA_WHY)
+    piston_damping_n_s_m: float = _non_negative("C_m", le=MAX_DAMPING_N_S_M, why=DAMPING_WHY)
+    main_spring_n_m: float = _non_negative("k_m (the other leg; 0 in the paper scenario)", le=MAX_SPRING_N_M, why=SPRING_WHY)
+    piston_stroke_m: float = _positive("usable compression from x_m = 0", le=MAX_LENGTH_M, why=LENGTH_WHY)
+    piston_extension_m: float = _non_negative("usable extension below x_m = 0", le=MAX_LENGTH_M, why=LENGTH_WHY)
     # separation film (III.E)
-    film_mass_kg: float = _positive()
-    film_area_m2: float = _positive("A_s")
-    film_damping_n_s_m: float = _non_negative("C_s")
+    film_mass_kg: float = _positive(le=MAX_MASS_KG, why=MASS_WHY)
+    film_area_m2: float = _positive("A_s", le=MAX_AREA_M2, why=AREA_WHY)
+    film_damping_n_s_m: float = _non_negative("C_s", le=MAX_DAMPING_N_S_M, why=DAMPING_WHY)
     # chambers (III.F-H)
-    v_b0_m3: float = _positive()
-    v_l0_m3: float = _positive()
-    v_u0_m3: float = _positive()
-    v_t0_m3: float = _positive()
+    v_b0_m3: float = _positive(le=MAX_VOLUME_M3, why=VOLUME_WHY)
+    v_l0_m3: float = _positive(le=MAX_VOLUME_M3, why=VOLUME_WHY)
+    v_u0_m3: float = _positive(le=MAX_VOLUME_M3, why=VOLUME_WHY)
+    v_t0_m3: float = _positive(le=MAX_VOLUME_M3, why=VOLUME_WHY)
     p_b0_pa: float = _positive(le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
     p_l0_pa: float = _positive(le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
     p_u0_pa: float = _positive(le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
@@ -139,12 +164,12 @@ class DamperParams:
                                                    "at most 5/3 (monatomic)")
     discharge_coefficient: float = param(gt=0.0, le=1.0, why="an orifice passes at most its ideal flow")
     oil_density_kg_m3: float = param(ge=500.0, le=2000.0, why=DENSITY_WHY)
-    laminar_dp_pa: float = _positive("below ~this pressure drop the orifice law turns linear")
-    vapour_pressure_pa: float = _non_negative("cavitation floor (cavitating model only)")
-    cavitation_knee_pa: float = _positive("width above the floor over which the oil softens")
-    bleed_area_m2: float = _non_negative("always-open bypass (0 = none)")
-    gravity_m_s2: float = _non_negative()
-    stop_frequency_rad_s: float = _positive("valve seat/stroke stops: stiffness m w^2, critical damping")
+    laminar_dp_pa: float = _positive("below ~this pressure drop the orifice law turns linear", le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
+    vapour_pressure_pa: float = _non_negative("cavitation floor (cavitating model only)", le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
+    cavitation_knee_pa: float = _positive("width above the floor over which the oil softens", le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
+    bleed_area_m2: float = _non_negative("always-open bypass (0 = none)", le=MAX_AREA_M2, why=AREA_WHY)
+    gravity_m_s2: float = _non_negative(le=MAX_GRAVITY_M_S2, why=GRAVITY_WHY)
+    stop_frequency_rad_s: float = _positive("valve seat/stroke stops: stiffness m w^2, critical damping", le=MAX_STOP_FREQUENCY_RAD_S, why=STOP_WHY)
     # valves
     cn: ValveParams = _valve()
     rn: ValveParams = _valve()
