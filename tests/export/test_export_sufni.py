@@ -104,3 +104,23 @@ def test_bad_flag_value_is_usage(default_ride_log, tmp_path):
     # usage: one stderr line, exit 2
     assert cli(["export", "sufni", str(default_ride_log), "-o", str(tmp_path / "x.SST"),
                 "--sensor-length-mm", "0"]) == 2
+
+
+def test_the_start_time_is_bounded_to_the_header_s_int64():
+    """The header's start time is struct's 'q': the largest it holds is written and read back; one
+    more is refused in one line (it was struct.error's traceback)."""
+    counts = np.array([0, 100, 4095], dtype=np.uint16)
+    last = sst.SstRecording(rate_hz=1000, start_unix_s=sst.START_UNIX_S_MAX, front=counts, rear=None)
+    assert sst.START_UNIX_S_MAX == struct.unpack("<q", b"\xff" * 7 + b"\x7f")[0]
+    assert struct.unpack_from("<q", sst.encode(last), 8)[0] == sst.START_UNIX_S_MAX
+    with pytest.raises(sst.SstError, match="start time must be in 0..9223372036854775807"):
+        sst.encode(sst.SstRecording(rate_hz=1000, start_unix_s=2 ** 63, front=counts, rear=None))
+
+
+def test_a_sensor_longer_than_any_fork_s_is_refused():
+    from forksim.errors import ParameterError
+    from forksim.export.sufni import SENSOR_LENGTH_MAX_MM, check_setup
+
+    check_setup(SENSOR_LENGTH_MAX_MM, 12)
+    with pytest.raises(ParameterError, match=r"sensor length must be in \(0, 300\] mm"):
+        check_setup(1e308, 12)

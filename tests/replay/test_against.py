@@ -97,7 +97,7 @@ def test_sst_without_its_sensor_is_a_usage_error(default_ride_log, tmp_path):
 @pytest.mark.parametrize("content, message", [
     ("time_s,travel_mm\n0,1\n0.001,x\n", "not numbers"),
     ("0,1\n0.001\n", "expected two columns"),
-    ("0,1\n0.002,1\n0.001,1\n0.003,1\n0.004,1\n0.005,1\n", "time must increase"),
+    ("0,1\n0.002,1\n0.001,1\n0.003,1\n0.004,1\n0.005,1\n", "bad.csv:3: column 1, time [s]: must increase"),
     ("0,1\n0.001,1\n", "2 samples"),
     ("velocity_mm_s,force_n\n1000,5\n2000,6\n", "expected time [s] then fork travel [mm]"),   # a dyno's file
 ])

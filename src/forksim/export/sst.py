@@ -37,6 +37,8 @@ ABSENT = 0xFFFF
 #: Sufni.Telemetry/MeasurementPreprocessor.cs @ 1e7125c88fb05166613e57da41eb77dfe6131465).
 COUNT_MAX = 4095
 RATE_MAX_HZ = 0xFFFF
+#: The header's start time is a signed 64-bit integer of Unix seconds.
+START_UNIX_S_MAX = 2 ** 63 - 1
 
 
 class SstError(ForksimError, ValueError):
@@ -62,6 +64,9 @@ def encode(rec: SstRecording) -> bytes:
     """The file's bytes: header, then front/rear pairs (an absent channel is ABSENT throughout)."""
     if not (isinstance(rec.rate_hz, (int, np.integer)) and 0 < rec.rate_hz <= RATE_MAX_HZ):
         raise SstError(f"SST sample rate must be an integer in 1..{RATE_MAX_HZ} Hz, got {rec.rate_hz!r}")
+    if not 0 <= int(rec.start_unix_s) <= START_UNIX_S_MAX:
+        raise SstError(f"SST start time must be in 0..{START_UNIX_S_MAX} Unix seconds (the header's int64), "
+                       f"got {rec.start_unix_s}")
     n = rec.samples
     pairs = np.full((n, 2), ABSENT, dtype="<u2")
     for col, ch in ((0, rec.front), (1, rec.rear)):

@@ -31,6 +31,11 @@ RESOLUTION_BITS = 12
 #: 125 mm), as a linear sensor is bought a little longer than the stroke; the margin keeps the end
 #: stop's few-mm overshoot at a bottom-out inside the count range.
 SENSOR_LENGTH_STEP_MM = 25.0
+#: Longest linear sensor accepted [mm], chosen: 1.5 x the longest bicycle fork stroke (downhill
+#: forks, 200 mm), as a fork's sensor spans its stroke and a margin; a longer "sensor" is a typo
+#: (1e308 mm made every count 0) or not a bicycle fork's.
+SENSOR_LENGTH_MAX_MM = 300.0
+SENSOR_LENGTH_WHY = "chosen: 1.5 x a downhill fork's 200 mm stroke"
 FORK_TOPIC = "/fork"
 #: The bike model's fork slide joint, along the steering axis (models/bike/README.md).
 FORK_JOINT = "fork"
@@ -74,8 +79,9 @@ def travel_from_counts(counts, sensor_length_mm: float, resolution_bits: int = R
 
 
 def check_setup(sensor_length_mm: float, resolution_bits: int, head_angle_deg: float = 90.0) -> None:
-    if not (math.isfinite(sensor_length_mm) and sensor_length_mm > 0):
-        raise ParameterError(f"sensor length must be > 0 mm, got {sensor_length_mm}")
+    if not (math.isfinite(sensor_length_mm) and 0 < sensor_length_mm <= SENSOR_LENGTH_MAX_MM):
+        raise ParameterError(f"sensor length must be in (0, {SENSOR_LENGTH_MAX_MM:g}] mm ({SENSOR_LENGTH_WHY}), "
+                             f"got {sensor_length_mm}")
     if not 1 <= resolution_bits <= 16:
         raise ParameterError(f"sensor resolution must be 1..16 bits, got {resolution_bits}")
     if not (math.isfinite(head_angle_deg) and 0 < head_angle_deg <= 90):

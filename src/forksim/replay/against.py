@@ -21,7 +21,8 @@ import numpy as np
 
 from forksim.errors import ForksimError, ParameterError
 from forksim.export import sst
-from forksim.export.sufni import RESOLUTION_BITS, check_setup, travel_from_counts
+from forksim.export.sufni import (RESOLUTION_BITS, SENSOR_LENGTH_MAX_MM, SENSOR_LENGTH_WHY, check_setup,
+                                  travel_from_counts)
 from forksim.replay import sufni
 
 log = logging.getLogger(__name__)
@@ -56,11 +57,25 @@ def _check_header(path, row) -> None:
                             f"(e.g. time_s,travel_mm)")
 
 
+def _check_row(path, line: int, t_s: float, x_mm: float, last: tuple[int, float] | None) -> None:
+    """One measured row: a finite time after the previous row's, a travel a fork sensor can read."""
+    if not math.isfinite(t_s):
+        raise MeasuredError(f"{path}:{line}: column 1, time [s]: not a finite number, got {t_s}")
+    if not (math.isfinite(x_mm) and 0.0 <= x_mm <= SENSOR_LENGTH_MAX_MM):
+        raise MeasuredError(f"{path}:{line}: column 2, fork travel [mm]: must be in [0, {SENSOR_LENGTH_MAX_MM:g}] "
+                            f"(0 at full extension; the longest sensor, {SENSOR_LENGTH_WHY}), got {x_mm:g}")
+    if last is not None and t_s <= last[1]:
+        raise MeasuredError(f"{path}:{line}: column 1, time [s]: must increase, but {t_s:g} s follows "
+                            f"{last[1]:g} s (line {last[0]})")
+
+
 def read_csv(path) -> Trace:
     """A CSV of time [s], fork travel [mm] (a header line, if any, must name time then travel), put on an even grid at its
     median sample interval by linear interpolation. UTF-8 text (forksim.schema.read_text); refused
-    in one line: rows that are not two numbers, non-finite or non-increasing times, and gaps that
-    would make more than half of the even grid interpolated (a trace with its samples missing)."""
+    in one line naming the file, its line and the column: rows that are not two numbers, a time that
+    is not finite or does not increase, travel outside [0, SENSOR_LENGTH_MAX_MM] (what the longest
+    fork sensor reads); then too few rows, and gaps that would make more than half of the even grid
+    interpolated (a trace with its samples missing)."""
     from forksim import schema
 
     path = pathlib.Path(path)
@@ -69,26 +84,26 @@ def read_csv(path) -> Trace:
         text = schema.read_text(path, error=ParameterError, what="measured CSV")
     except ParameterError as exc:
         raise MeasuredError(str(exc)) from None
+    last = None     # (line, time) of the previous row
     for k, row in enumerate(csv.reader(text.splitlines()), start=1):
         if not row or not "".join(row).strip():
             continue
         if len(row) < 2:
             raise MeasuredError(f"{path}:{k}: expected two columns, time [s] and fork travel [mm], got {row!r}")
         try:
-            rows.append((float(row[0]), float(row[1])))
+            t_k, x_k = float(row[0]), float(row[1])
         except ValueError:
             if rows or k > 1:
                 raise MeasuredError(f"{path}:{k}: not numbers: {row[:2]!r} (time [s], fork travel [mm])") from None
             _check_header(path, row)
+            continue
+        _check_row(path, k, t_k, x_k, last)
+        rows.append((t_k, x_k))
+        last = (k, t_k)
     if len(rows) < sufni.SG_MIN_WINDOW:
         raise MeasuredError(f"{path}: {len(rows)} samples; at least {sufni.SG_MIN_WINDOW} needed")
     t, x = np.asarray(rows).T
-    if not np.all(np.isfinite(t)) or not np.all(np.isfinite(x)):
-        raise MeasuredError(f"{path}: non-finite time or travel values")
     dt = np.diff(t)
-    if np.any(dt <= 0):
-        k = int(np.flatnonzero(dt <= 0)[0])
-        raise MeasuredError(f"{path}: time must increase, but sample {k + 2} ({t[k + 1]:g} s) follows {t[k]:g} s")
     fs = 1.0 / float(np.median(dt))
     if abs(fs - round(fs)) <= 1e-6 * fs:  # times written with a few decimals: the DAQ's integer rate
         fs = float(round(fs))
