@@ -10,7 +10,7 @@ import sys
 import numpy as np
 
 from forksim import outputs
-from forksim.cli.common import Parser, number
+from forksim.cli.common import Parser, exclusive, number, only_with, resolving
 from forksim.errors import ParameterError, UsageError
 from forksim.validation import report as br
 from forksim.validation import stability as bs
@@ -85,13 +85,15 @@ def main(argv: list[str]) -> int:
     p.add_argument("--method", action="append", choices=sorted(br.METHODS),
                    help="linearization(s) to run (default: both)")
     p.add_argument("--hold", action="append", default=[], metavar="JOINT=QPOS",
-                   help="pin a non-bicycle joint at this value, e.g. fork=0.03 (fork at sag)")
+                   help="pin a non-bicycle joint at this value, e.g. --ride-model --ride-tyres --hold fork=0.030 "
+                        "(the ride's fork at sag; the default benchmark model has no joint to hold)")
     p.add_argument("--knife-edge-tyres", action="store_true",
                    help="give the wheels knife-edge MuJoCo contacts on the floor (for models whose "
                         "tyres are a force model, e.g. models/bike)")
-    p.add_argument("--ride-model", action="store_true",
+    p.add_argument("--ride-model", action="store_true", default=None,
                    help="the ride's bike as the ride builds it (forksim.bike.model.build_model: seated, "
-                        "120 mm, 75 kg, rider springs preloaded for the posture); overrides --model")
+                        "120 mm, 75 kg, rider springs preloaded for the posture); overrides --model; with "
+                        "--ride-tyres (its tyres are a force model, not MuJoCo contacts)")
     p.add_argument("--ride-tyres", action="store_true",
                    help="tyre forces from the ride's tyre model (forksim.bike.tire) on flat ground, "
                         "for models without MuJoCo tyre contacts (models/bike/bike.xml)")
@@ -121,9 +123,11 @@ def main(argv: list[str]) -> int:
     speeds = args.speeds
     names = dict(steer=args.steer, rear_wheel=args.rear_wheel, front_wheel=args.front_wheel)
     hold = _hold(args.hold)
+    exclusive(args, "--ride-tyres", "--knife-edge-tyres", "the tyres are one or the other")
     if args.ride_model:
         if args.knife_edge_tyres:
             raise UsageError("goes with --ride-tyres, not --knife-edge-tyres", "--ride-model")
+        only_with(args, "--ride-tyres", {"--ride-model": None})   # without tyres the bike has no contacts
         from forksim.bike.model import build_model
 
         def load():
@@ -141,16 +145,15 @@ def main(argv: list[str]) -> int:
         m = br.knife_edge_variant(args.model, joints) if args.knife_edge_tyres else load()
         return br.without_joint_damping(m, joints) if args.no_joint_damping else m
 
-    if args.ride_tyres and args.knife_edge_tyres:
-        raise UsageError("excludes --knife-edge-tyres", "--ride-tyres")
     make_ground = None
     if args.ride_tyres:
         from forksim.validation.tyre import RideTyres
         make_ground = RideTyres
-    sw = br.sweep(args.model, speeds, joints=joints, hold=hold, make_model=make_model,
-                  make_ground=make_ground, methods=tuple(args.method or ("simulated", "stiff")),
-                  free=tuple(args.free),
-                  progress=not args.no_progress)
+    with resolving("--hold"):       # a joint name the model lacks: usage, listing the ones it has
+        sw = br.sweep(args.model, speeds, joints=joints, hold=hold, make_model=make_model,
+                      make_ground=make_ground, methods=tuple(args.method or ("simulated", "stiff")),
+                      free=tuple(args.free),
+                      progress=not args.no_progress)
     out = br.summary(sw)
     out["tyres"] = "ride" if args.ride_tyres else ("knife-edge" if args.knife_edge_tyres else "model")
     out["joint_damping"] = not args.no_joint_damping

@@ -42,14 +42,27 @@ METHODS = {
 }
 
 
-def load_model(path: str | pathlib.Path) -> mujoco.MjModel:
+def _model_file(path: str | pathlib.Path) -> pathlib.Path:
+    """`path` if it is a file; else the one-line ParameterError saying what it is instead."""
     path = pathlib.Path(path)
+    if path.is_dir():
+        raise ParameterError(f"model file '{path}' is a folder; give its MJCF scene, e.g. {path / 'scene.xml'}")
     if not path.is_file():
         raise ParameterError(f"model file '{path}' does not exist")
+    return path
+
+
+def _compile_error(path: pathlib.Path, exc: Exception) -> ParameterError:
+    """MuJoCo's whole message on one line (it spans lines: 'XML parse error 8:' then the cause)."""
+    return ParameterError(f"model file '{path}' does not compile: {' '.join(str(exc).split())}")
+
+
+def load_model(path: str | pathlib.Path) -> mujoco.MjModel:
+    path = _model_file(path)
     try:
         return mujoco.MjModel.from_xml_path(str(path))
     except ValueError as exc:   # MuJoCo's compile errors
-        raise ParameterError(f"model file '{path}' does not compile: {str(exc).splitlines()[0]}") from exc
+        raise _compile_error(path, exc) from None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -280,11 +293,12 @@ def knife_edge_variant(model_path: str | pathlib.Path, joints: bs.BikeJoints = b
     Whipple idealization of the bike's own geometry and mass: no tyre slip,
     compliance or crown radius.
     """
-    path = pathlib.Path(model_path)
-    if not path.is_file():
-        raise ParameterError(f"model file '{path}' does not exist")
-    spec = mujoco.MjSpec.from_file(str(path))
-    base = spec.compile()
+    path = _model_file(model_path)
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+        base = spec.compile()
+    except ValueError as exc:   # MuJoCo's parse and compile errors
+        raise _compile_error(path, exc) from None
     d = mujoco.MjData(base)
     if base.nkey:
         mujoco.mj_resetDataKeyframe(base, d, 0)

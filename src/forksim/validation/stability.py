@@ -231,8 +231,11 @@ class BicycleLinearizer:
         for j in self._held:
             name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
             self._hold_qpos[j] = float(hold.pop(name, m.qpos0[m.jnt_qposadr[j]]))
-        if hold:
-            raise ParameterError(f"hold: no holdable joint named {sorted(hold)}")
+        if hold:    # a name the model lacks: with the names it has (the CLI makes it usage of --hold)
+            holdable = tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) for j in self._held)
+            listed = ", ".join(holdable) or "none (it has only the bicycle's own joints)"
+            raise ParameterError(f"no holdable joint named {', '.join(sorted(hold))}; this model's holdable "
+                                 f"joints: {listed}", choices=holdable)
         # A rigid rider and frame: every other joint made immovable by a huge armature. As
         # the armature A -> inf the other coordinates see the Schur complement
         # M11 - M12 (M22 + A)^-1 M21 -> M11, the rigidly joined bodies' mass matrix, and the
