@@ -134,6 +134,50 @@ def _os_error_line(exc: OSError) -> str:
     return f"{' -> '.join(map(str, names))}: {what}" if names else what
 
 
+#: How an error writing the verb's output names it: the OS's own error names no file.
+STDOUT_NAME = "stdout"
+
+
+def _named(exc: OSError) -> OSError:
+    return OSError(exc.errno, exc.strerror or str(exc), STDOUT_NAME)
+
+
+class _NamedStdout:
+    """sys.stdout while a verb runs: the same stream, whose write and flush failures (a full disk,
+    `> /dev/full`) name stdout; a closed pipe stays BrokenPipeError (exit 141, quietly)."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise _named(exc) from None
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            raise
+        except OSError as exc:
+            raise _named(exc) from None
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def _stdout_named():
+    plain, sys.stdout = sys.stdout, _NamedStdout(sys.stdout)
+    try:
+        yield
+    finally:
+        sys.stdout = plain
+
+
 def _quiet_stdout() -> None:
     """After a broken pipe: point stdout at /dev/null so the interpreter's final flush is silent."""
     try:
@@ -165,12 +209,12 @@ def run_verb(verb: str, argv: list[str]) -> int:
 def _exit_status(verb: str, argv: list[str], handler: _FirstSignalRaises | None = None) -> int:
     try:
         try:
-            with _warnings_as_lines(verb):
+            with _warnings_as_lines(verb), _stdout_named():
                 mod = importlib.import_module(f"forksim.cli.{verb}")   # a signal during its imports is caught too
                 code = int(mod.main(argv) or 0)
-            if handler is not None and handler.raised is not None:
-                raise handler.raised        # the interrupt was swallowed on its way (a destructor, a callback)
-            sys.stdout.flush()
+                if handler is not None and handler.raised is not None:
+                    raise handler.raised    # the interrupt was swallowed on its way (a destructor, a callback)
+                sys.stdout.flush()      # a failure names stdout (_NamedStdout)
             return code
         except (ForksimError, OSError, KeyboardInterrupt, SystemExit):
             raise
@@ -186,6 +230,8 @@ def _exit_status(verb: str, argv: list[str], handler: _FirstSignalRaises | None 
         _quiet_stdout()
         return EXIT_BROKEN_PIPE
     except OSError as exc:     # a full disk, a read-only folder, ...: the OS said no, in one line
+        if exc.filename == STDOUT_NAME:
+            _quiet_stdout()         # the interpreter's last flush would fail again, with a traceback
         print(f"forksim {verb}: error: {_os_error_line(exc)}", file=sys.stderr)
         return 1
     except Interrupted as exc:
@@ -209,10 +255,13 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _dispatch(argv: list[str]) -> int:
-    if not argv or argv[0] in ("-h", "--help"):
+    if not argv:            # no verb: usage, so the usage goes to stderr (stdout is for results)
+        print(_usage(), file=sys.stderr)
+        return 2
+    if argv[0] in ("-h", "--help"):
         print(_usage())
         sys.stdout.flush()
-        return 0 if argv else 2
+        return 0
     if argv[0] in ("-V", "--version"):
         import forksim
         print(f"forksim {forksim.__version__}")

@@ -157,6 +157,9 @@ def import_class(spec: str, choices: tuple[str, ...] | None = None) -> Any:
     except Exception as e:          # noqa: BLE001 -- the module's own code failed: its file's content
         raise ParameterError(f"damper '{spec}': module '{module_name}' failed while importing: "
                              f"{type(e).__name__}: {e}") from None
+    except SystemExit as e:         # sys.exit() in a module's top level: its content too, not forksim's exit
+        raise ParameterError(f"damper '{spec}': module '{module_name}' called sys.exit({e.code!r}) while "
+                             f"importing") from None
     if found is None:
         raise names_nothing(f"no module '{module_name}' to import: install it, or put its folder on PYTHONPATH "
                             f"(for a package in this folder: PYTHONPATH=. forksim ...)")
