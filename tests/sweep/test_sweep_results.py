@@ -72,3 +72,31 @@ def test_parquet_holds_the_csv_table_when_pyarrow_is_there(tmp_path):
     for t, r in zip(table, rows):
         assert t["hash"] == r["hash"]
         assert repr(t["energy_per_cycle_j"]) == r["energy_per_cycle_j"]
+
+
+def test_with_one_objective_the_front_is_the_best_design(tmp_path, capsys):
+    # Linear dampers on the dyno: peak force = c w X grows with c, so the least damping is the best
+    # (least force) design, and the only one on the front; the CLI names it as the best, not "none".
+    from forksim.cli.main import main as cli
+
+    (tmp_path / "one.toml").write_text(
+        '[sweep]\nname = "one"\nevaluator = "dyno"\n'
+        '[base]\n"damper.spec" = "linear"\n"dyno.cycles" = 2\n"dyno.steps_per_cycle" = 64\n'
+        '[parameters]\n"damper.damping_n_s_m" = { values = [400.0, 200.0, 800.0] }\n'
+        '[[objectives]]\nmetric = "peak_force_n"\n')
+    assert cli(["sweep", str(tmp_path / "one.toml"), "--out", str(tmp_path / "out"), "--no-plots",
+                "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    best = [line for line in out.splitlines() if line.startswith("best design(s) on ")]
+    assert len(best) == 1 and best[0].endswith(": p1"), out
+    assert "Pareto designs" not in out
+    import csv
+
+    rows = list(csv.DictReader((tmp_path / "out" / "designs.csv").open()))
+    forces = {r["design"]: float(r[next(k for k in r if "peak_force_n" in k)]) for r in rows}
+    assert min(forces, key=forces.get) == "p1"
+    assert {r["design"]: r["pareto"] for r in rows} == {"p0": "false", "p1": "true", "p2": "false"}
+
+
+def test_with_one_objective_ties_for_best_are_all_on_the_front():
+    assert non_dominated(np.array([[3.0], [1.0], [1.0], [np.nan], [2.0]])).tolist() == [False, True, True, False, False]

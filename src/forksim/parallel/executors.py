@@ -67,14 +67,30 @@ def _exit_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="forksim-parent-watch", daemon=True).start()
 
 
+#: Most local worker processes per core, chosen: a ride or a case is CPU-bound, so processes beyond
+#: the cores only take turns on them (and each holds its own MuJoCo and compiled kernels in memory);
+#: 4 per core leaves room for the time a worker waits on its files, and refuses a typo (--workers 1000).
+WORKERS_PER_CORE = 4
+WORKERS_WHY = f"chosen: {WORKERS_PER_CORE} per core; a ride is CPU-bound, more processes only take turns"
+
+
+def max_workers() -> int:
+    """The most local worker processes a sweep or comparison may start on this machine."""
+    return WORKERS_PER_CORE * (os.cpu_count() or 1)
+
+
+def _check_workers(workers) -> None:
+    if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= max_workers():
+        raise ParameterError(f"--workers must be in 1..{max_workers()} ({WORKERS_WHY}), got {workers}")
+
+
 class ProcessExecutor:
     """`workers` local processes (concurrent.futures.ProcessPoolExecutor) that die with their driver."""
 
     name = "processes"
 
     def __init__(self, workers: int):
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ParameterError(f"--workers must be >= 1, got {workers}")
+        _check_workers(workers)
         self.workers = workers
 
     def run(self, tasks: Iterable[Task]) -> Iterator[tuple[Hashable, Any]]:
@@ -140,8 +156,7 @@ def make_executor(workers: int = 1, dask_address: str | None = None, client: Any
     """Dask when an address or client is given, else `workers` local processes (1: this process)."""
     if client is not None or dask_address:
         return DaskExecutor(dask_address, client)
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ParameterError(f"--workers must be >= 1, got {workers}")
+    _check_workers(workers)
     if workers == 1:
         return SerialExecutor()
     return ProcessExecutor(workers)

@@ -158,7 +158,7 @@ def designs_table(spec: SweepSpec, cases: Sequence[Case], results: dict[str, dic
                 for d in designs}
     pts = [d for d in designs if d[2] is None]
     pareto: dict[str, bool] = {}
-    if len(objs) >= 2 and pts:
+    if objs and pts:    # with one objective, the designs not dominated are the best (ties all kept)
         sign = np.array([1.0 if o.sense == "min" else -1.0 for o in objs])
         A = np.array([[np.nan if (v is None or failed[d[0]]) else v for v in ov[d[0]]] for d in pts],
                      dtype=float) * sign
