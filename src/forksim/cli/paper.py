@@ -29,6 +29,16 @@ def _finite(obj):
     return obj
 
 
+#: Why a reading is "n/a": the lag and the last cycle's peaks are read over the last FULL forcing
+#: cycle, which a run of fewer than one cycle does not have (the JSON gives null).
+NA_WHY = "fewer than one full forcing cycle (--cycles < 1): the lag reading and the last cycle need one"
+
+
+def _num(x: float, fmt: str, scale: float = 1.0, unit: str = "") -> str:
+    """x * scale formatted, or "n/a" for a reading the run could not make (NaN)."""
+    return f"{x * scale:{fmt}}{unit}" if np.isfinite(x) else "n/a"
+
+
 def main(argv: list[str]) -> int:
     ap = Parser(prog="forksim paper", description=__doc__.splitlines()[0])
     d = PaperScenario()
@@ -86,11 +96,15 @@ def main(argv: list[str]) -> int:
         print(json.dumps(_finite(summary), indent=2))
     else:
         for k, h in summary["headline"].items():
-            print(f"{k:<14} ours {h['ours']:.5g}  paper {h['paper']:.5g}  rel.err {100 * h['rel_error']:+.2f} %")
-        print(f"{params.name} set; delay readings: lag of x_m peak {m.delay_lag_s:.4f} s, start of motion "
-              f"{m.delay_start_s:.4f} s (the headline's delay: the {a.reading} reading)")
-        print(f"last cycle alone: peak x_m {m.last_cycle_peak_x_m_m * 1e3:.2f} mm, "
-              f"peak velocity {m.last_cycle_peak_v_m_m_s:.3f} m/s")
+            print(f"{k:<14} ours {_num(h['ours'], '.5g')}  paper {h['paper']:.5g}  "
+                  f"rel.err {_num(h['rel_error'], '+.2f', 100.0, ' %')}")
+        print(f"{params.name} set; delay readings: lag of x_m peak {_num(m.delay_lag_s, '.4f', unit=' s')}, "
+              f"start of motion {_num(m.delay_start_s, '.4f', unit=' s')} (the headline's delay: the "
+              f"{a.reading} reading)")
+        print(f"last cycle alone: peak x_m {_num(m.last_cycle_peak_x_m_m, '.2f', 1e3, ' mm')}, "
+              f"peak velocity {_num(m.last_cycle_peak_v_m_m_s, '.3f', unit=' m/s')}")
+        if not np.isfinite(m.delay_lag_s):
+            print(f"n/a: {NA_WHY}")
         print(f"min abs pressure {m.min_abs_pressure_pa:.4g} Pa (oil {m.min_oil_pressure_pa:.4g} Pa), "
               f"cavitated: {m.cavitated}")
         print(f"wrote {png}" + (f" and {a.csv}" if a.csv else ""), file=sys.stderr)
