@@ -61,15 +61,19 @@ def _inputs(inputs: Iterable[str | os.PathLike | None]) -> list[pathlib.Path]:
     return [pathlib.Path(p) for p in inputs if p is not None and str(p) != ""]
 
 
-def _writable_folder(folder: pathlib.Path, shown: str) -> None:
-    """Create `folder` (and its parents) and prove a file can be made in it."""
+def _writable_folder(folder: pathlib.Path, shown: str, create: bool = True) -> None:
+    """Create `folder` (and its parents) and prove a file can be made in it. Not `create` (a dry
+    run): prove it of the nearest folder that exists, making nothing that stays."""
     for parent in (folder, *folder.parents):
         if parent.exists() and not parent.is_dir():
             raise OutputError(shown, f"{parent} is a file, not a folder")
         if parent.exists():
             break
+    if not create:
+        folder = parent
     try:
-        folder.mkdir(parents=True, exist_ok=True)
+        if create:
+            folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:      # the OS names the folder it refused: `folder` or one of its parents
         raise OutputError(shown, f"cannot create the folder {exc.filename or folder}: "
                                  f"{exc.strerror or exc}") from None
@@ -87,7 +91,10 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
     """A file the verb is about to write, checked (module docstring); its folder exists after.
     An existing file is refused unless `replace` (the verb's --overwrite). `suffixes`: the names
     the file's format is known by (".toml"); another is refused as usage (UsageError, exit 2: a
-    params file named .json would hold TOML), after the path's own checks."""
+    params file named .json would hold TOML) before the file's existence is looked at (--overwrite
+    would not make the name right), as is an empty path or a name that is only the suffix."""
+    if str(path) == "":
+        raise UsageError("an empty path or name; give one, or leave the flag out", flag)
     p = pathlib.Path(path)
     shown = f"{flag} {p}" if flag else str(p)
     for src in _inputs(inputs):
@@ -95,12 +102,15 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
             raise OutputError(shown, f"is the input {src}; writing there would destroy it, choose another path")
     if p.is_dir():
         raise OutputError(shown, "is a folder; give a file path")
+    known = tuple(suffixes)
+    if known and p.name.lower() in known:     # ".mcap": pathlib reads it as a hidden name, suffix ""
+        raise UsageError(f"'{path}' is only the suffix: a {what} needs a name before {p.name} "
+                         f"(e.g. ride{p.name})", flag)
+    if known and p.suffix.lower() not in known:
+        raise UsageError(f"'{path}': a {what}'s name ends in {_one_of(known)}", flag)
     if not replace and (p.exists() or p.is_symlink()):
         raise OutputError(shown, f"exists; give {OVERWRITE_FLAG} to replace it, or choose another path")
     _writable_folder(p.parent if str(p.parent) else pathlib.Path("."), shown)
-    known = tuple(suffixes)
-    if known and p.suffix.lower() not in known:
-        raise UsageError(f"'{path}': a {what}'s name ends in {_one_of(known)}", flag)
     return p
 
 
@@ -109,8 +119,11 @@ def _one_of(suffixes: tuple[str, ...]) -> str:
 
 
 def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
-               files: Iterable[str] = (), flag: str | None = None) -> pathlib.Path:
-    """A folder the verb writes `files` into, checked (module docstring); it exists after."""
+               files: Iterable[str] = (), flag: str | None = None, create: bool = True) -> pathlib.Path:
+    """A folder the verb writes `files` into, checked (module docstring); it exists after, unless
+    not `create` (a dry run: checked the same way, nothing made)."""
+    if str(path) == "":
+        raise UsageError("an empty path or name; give one, or leave the flag out", flag)
     d = pathlib.Path(path)
     shown = f"{flag} {d}" if flag else str(d)
     srcs = _inputs(inputs)
@@ -123,7 +136,7 @@ def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | 
                                          f"choose another folder")
     if d.exists() and not d.is_dir():
         raise OutputError(shown, "is a file, not a folder")
-    _writable_folder(d, shown)
+    _writable_folder(d, shown, create)
     return d
 
 

@@ -61,7 +61,9 @@ class Rule:
             raise ValueError(f"schema rule kind must be one of {KINDS}, got {self.kind!r}")
 
     def shown(self, x: float) -> str:
-        """A number as a message shows it (integers whole)."""
+        """A number as a message shows it (integers whole; a Python int exactly, 2^63 - 1 not 9.22e18)."""
+        if isinstance(x, int) and not isinstance(x, bool):
+            return str(x)
         return str(int(x)) if self.kind == "int" and math.isfinite(x) and x == int(x) else f"{x:g}"
 
     def bounds_text(self, scale: float = 1.0) -> str:
@@ -71,10 +73,10 @@ class Rule:
         if lo is not None and hi is not None:
             left = "[" if self.ge is not None else "("
             right = "]" if self.le is not None else ")"
-            return f"in {left}{self.shown(lo * scale)}, {self.shown(hi * scale)}{right}"
+            return f"in {left}{self.shown(_times(lo, scale))}, {self.shown(_times(hi, scale))}{right}"
         for op, b in ((">", self.gt), (">=", self.ge), ("<=", self.le), ("<", self.lt)):
             if b is not None:
-                return f"{op} {self.shown(b * scale)}"
+                return f"{op} {self.shown(_times(b, scale))}"
         return ""
 
     def number_problem(self, x: float, scale: float = 1.0) -> str | None:
@@ -86,7 +88,7 @@ class Rule:
         if ok:
             return None
         reason = f" ({self.why})" if self.why else ""
-        return f"must be {self.bounds_text(scale)}, got {self.shown(x * scale)}{reason}"
+        return f"must be {self.bounds_text(scale)}, got {self.shown(_times(x, scale))}{reason}"
 
     def problem(self, value: Any) -> str | None:
         """Why a value of this field is refused (type, finiteness, bounds, choices), or None."""
@@ -124,6 +126,11 @@ class Rule:
         if self.choices is not None and value not in self.choices:
             return f"must be one of {', '.join(map(str, self.choices))}, got {_shown(value)}"
         return None
+
+
+def _times(x: float, scale: float) -> float:
+    """x in the flag's units; an int unscaled stays an int (exact in messages)."""
+    return x if scale == 1.0 else x * scale
 
 
 def _shown(value: Any) -> str:

@@ -190,7 +190,7 @@ def test_calibrate_a_fit_that_misses_its_tolerance_exits_1(files, oracle):
     (["replay", "any.mcap", "--video", "v.mp4", "--fps", "1000000"], ("--fps: must be in (0, 240]",)),
     (["replay", "any.mcap", "--video", "v.mp4", "--width-px", "100000"], ("--width-px: must be in [16, 3840]",)),
     (["calibrate", "--max-evaluations", "0"], ("--max-evaluations: must be in [1, 10000], got 0",)),
-    (["sweep", "s.toml", "--workers", "0"], ("--workers: must be >= 1, got 0",)),
+    (["sweep", "s.toml", "--workers", "0"], ("--workers: must be in [1, ", "got 0", "per core")),
     (["ride", "--frobnicate"], ("--frobnicate: unknown argument",)),
     (["recover", "x.mcap"], ("the following arguments are required: -o/--out",)),
 ])

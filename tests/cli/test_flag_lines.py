@@ -21,7 +21,7 @@ from forksim.export.sst import MAGIC as SST_MAGIC
     (["replay", "r.mcap", "--high-speed-split-mm-s", "nan"],
      "forksim replay: error: --high-speed-split-mm-s: must be finite"),
     (["replay", "r.mcap", "--against", "m.csv", "--sensor-length-mm", "-1"],
-     "forksim replay: error: --sensor-length-mm: must be > 0, got -1"),
+     "forksim replay: error: --sensor-length-mm: must be in (0, 300], got -1"),
     (["replay", "r.mcap", "--against", "m.csv", "--measured-stroke-mm", "0"],
      "forksim replay: error: --measured-stroke-mm: must be > 0, got 0"),
     (["replay", "r.mcap", "--against", "m.csv", "--sensor-resolution-bits", "17"],

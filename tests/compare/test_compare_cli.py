@@ -15,7 +15,7 @@ def test_bad_flags_give_one_line_and_exit_2(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--scenario: unknown scenario 'moon-landing'" in err[0]
     assert cli.main(["compare", "--workers", "0"]) == 2
-    assert "--workers: must be >= 1, got 0" in capsys.readouterr().err
+    assert "--workers: must be in [1, " in capsys.readouterr().err
     assert cli.main(["compare", "--seeds", "0"]) == 2
     assert "--seeds: must be in [1, 100], got 0" in capsys.readouterr().err
 

@@ -65,7 +65,7 @@ def test_a_failed_ride_is_recorded_not_fatal_and_dyno_curves_come_back():
 
 
 def test_bad_suite_arguments_are_refused():
-    with pytest.raises(ParameterError, match="workers must be >= 1"):
+    with pytest.raises(ParameterError, match=r"workers must be in 1\.\."):
         compare.run_suite(_scen(), ["linear"], [0], workers=0)
     with pytest.raises(ParameterError, match="at least one"):
         compare.run_suite(_scen(), [], [0])

@@ -204,6 +204,11 @@ def test_a_diverged_ride_replays_as_diverged_with_strict_json(tmp_path, capsys):
     assert cli(["replay", str(log_path), "--allow-incomplete"]) == 0
     text = capsys.readouterr().out
     assert "ended           diverged at t = " in text
+    # its export is a valid SST of what was simulated (exit 0), said in one warning line
+    assert cli(["export", "sufni", str(log_path), "-o", str(tmp_path / "d.SST")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("forksim export: warning: ") and "diverged at t = " in err[0]
+    assert (tmp_path / "d.SST").stat().st_size > 16
     # --verify re-simulates the divergence from the stored specs: same samples, same time and cause
     checks = {c.topic: c for c in replay.verify(forksim.log.read(log_path), progress=False)}
     assert all(c.identical for c in checks.values()), [c.line() for c in checks.values() if not c.identical]
@@ -267,3 +272,44 @@ def test_verify_names_the_libraries_whose_version_differs_from_the_logged_rides(
     older = dict(log.metadata, versions=dict(log.metadata["versions"], numpy="0.0.1", mujoco="0.0.1"))
     changed = replay.version_changes(dataclasses.replace(log, metadata=older), result.metadata)
     assert changed.startswith("mujoco 0.0.1 (now ") and ", numpy 0.0.1 (now " in changed
+
+
+class EnvDamper:
+    """A user's linear damper whose damping is read from FORKSIM_TEST_DAMPING when it is built: the
+    user's code changed between the ride and its --verify (as `test_replay_ride:EnvDamper`)."""
+
+    state_names = ("force_n",)
+
+    def __init__(self):
+        import os
+
+        self.c = float(os.environ.get("FORKSIM_TEST_DAMPING", "1500"))
+        self._f = 0.0
+
+    def reset(self, travel_m):
+        self._f = 0.0
+
+    def advance(self, dt_s, travel_m, rate_m_s):
+        self._f = self.c * rate_m_s
+
+    def force_n(self):
+        return self._f
+
+    def rate_sensitivity_n_s_m(self):
+        return self.c
+
+    def state(self):
+        return np.array([self._f])
+
+
+def test_a_verify_that_differs_is_one_error_line(tmp_path, capsys, monkeypatch):
+    path = tmp_path / "env.mcap"
+    monkeypatch.setenv("FORKSIM_TEST_DAMPING", "1500")
+    run_ride(RideConfig(terrain="flat", fork="test_replay_ride:EnvDamper", duration_s=0.5, planar=True),
+             log_path=path, progress=False)
+    monkeypatch.setenv("FORKSIM_TEST_DAMPING", "900")
+    capsys.readouterr()
+    assert cli(["replay", str(path), "--verify", "--no-progress"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"forksim replay: error: {path}: verify: "), err
+    assert "differs" in err[0]

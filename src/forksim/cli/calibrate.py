@@ -8,7 +8,7 @@ import pathlib
 import sys
 
 from forksim import outputs
-from forksim.cli.common import Parser, integer, number, resolving
+from forksim.cli.common import Parser, integer, number, only_with, resolving
 from forksim.damper.calibrate import (DEFAULT_TOLERANCE, DYNO_COLUMNS, fit_dyno, fit_paper, parse_columns,
                                       read_dyno_csv)
 from forksim.damper.params import dump_params, get_params_set
@@ -24,7 +24,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--dyno", metavar="CSV", help="fit to a measured curve; the header names the columns with "
                     f"their units ({', '.join(DYNO_COLUMNS)})")
     ap.add_argument("--columns", metavar="HEADER=COLUMN,...", default=None,
-                    help="map the CSV's own header names, e.g. 'Speed=velocity_mm_s,Load=force_kn'")
+                    help="map the --dyno CSV's own header names, e.g. 'Speed=velocity_mm_s,Load=force_kn' "
+                         "(with --dyno)")
     ap.add_argument("--max-evaluations", type=integer(1, MAX_EVALUATIONS, why="chosen: about 10 minutes of runs"),
                     default=None, help="hard bound on model evaluations (default 400 for Fig. 9, 60 for --dyno)")
     ap.add_argument("--tolerance", type=number(gt=0.0, hi=1.0), default=DEFAULT_TOLERANCE,
@@ -36,6 +37,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--json", action="store_true", help="print the fit summary as JSON")
     outputs.add_overwrite_flag(ap)
     a = ap.parse_args(argv)
+    only_with(a, "--dyno", {"--columns": None})
     with resolving("--columns"):
         columns = parse_columns(a.columns)
     with resolving("--set"):

@@ -16,15 +16,56 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import re
+from collections.abc import Sequence
 from typing import Any, Callable
 
 from forksim import schema
 from forksim.errors import InputError, UsageError
 
 
+#: A command-line word that is a value, never a flag: a minus followed by a digit or a point
+#: (-5, -1e30, -.5, -5,1e9). No forksim flag starts so; argparse alone takes only plain negative
+#: numbers (-5, -0.5) as values and reads -1e30 or -5,1e9 as an unknown flag.
+NEGATIVE_VALUE = re.compile(r"-\.?[0-9]")
+
+
+def attach_negative_values(argv: Sequence[str]) -> list[str]:
+    """`argv` with each word that is a negative value (NEGATIVE_VALUE) joined to the flag before it
+    (`--start-unix-s -1e30` -> `--start-unix-s=-1e30`), so that it reaches the flag's own range
+    check whatever its form. A flag that takes no value then says so; words after `--` are kept."""
+    out: list[str] = []
+    for i, word in enumerate(argv):
+        if word == "--":
+            return out + list(argv[i:])
+        prev = out[-1] if out else ""
+        if (NEGATIVE_VALUE.match(word) and prev.startswith("-") and "=" not in prev
+                and not NEGATIVE_VALUE.match(prev) and prev != "-"):
+            out[-1] = f"{prev}={word}"
+        else:
+            out.append(word)
+    return out
+
+
 class Parser(argparse.ArgumentParser):
     """argparse whose errors raise UsageError (one line, exit 2 through the dispatcher) instead of
-    printing the usage block; --help still prints and exits 0."""
+    printing the usage block; --help still prints and exits 0. A negative value reaches its flag
+    however it is written (attach_negative_values): `--speeds-m-s -5,1e9` as `--speeds-m-s=-5,1e9`."""
+
+    def add_argument(self, *names, **kwargs):  # noqa: D401 - argparse API
+        return super().add_argument(*names, **_not_empty(kwargs))
+
+    def add_argument_group(self, *args, **kwargs):  # noqa: D401 - argparse API
+        group = super().add_argument_group(*args, **kwargs)
+        plain = group.add_argument
+        group.add_argument = lambda *names, **kw: plain(*names, **_not_empty(kw))
+        return group
+
+    def parse_known_args(self, args=None, namespace=None):  # noqa: D401 - argparse API
+        import sys
+
+        words = sys.argv[1:] if args is None else args
+        return super().parse_known_args(attach_negative_values(list(words)), namespace)
 
     def error(self, message: str):  # noqa: D401 - argparse API
         flag, problem = None, message
@@ -34,6 +75,21 @@ class Parser(argparse.ArgumentParser):
         elif message.startswith("unrecognized arguments: "):
             flag, problem = message[len("unrecognized arguments: "):], "unknown argument (see --help)"
         raise UsageError(problem, flag)
+
+
+def not_empty(text: str) -> str:
+    """The type of every flag whose value is text (a path, a name): an empty one names nothing, and
+    a verb that tests `if args.out:` would otherwise drop it silently."""
+    if text == "":
+        raise argparse.ArgumentTypeError("an empty path or name; give one, or leave the flag out")
+    return text
+
+
+def _not_empty(kwargs: dict) -> dict:
+    """add_argument's keywords, with `not_empty` as the type of a flag that stores its text as given."""
+    if kwargs.get("type") is None and kwargs.get("action", "store") in ("store", "append"):
+        return {**kwargs, "type": not_empty}
+    return kwargs
 
 
 @contextlib.contextmanager
@@ -100,7 +156,7 @@ def integer(lo: int | None = None, hi: int | None = None, *, why: str = "") -> C
 
     def parse(text: str) -> int:
         x = int(_number(text, True))
-        problem = rule.number_problem(float(x))
+        problem = rule.number_problem(x)        # as an int: 2^63 is not rounded onto a bound
         if problem:
             raise argparse.ArgumentTypeError(problem)
         return x
@@ -109,21 +165,48 @@ def integer(lo: int | None = None, hi: int | None = None, *, why: str = "") -> C
     return parse
 
 
-def only_with(args: argparse.Namespace, needed: str, defaults: dict[str, Any]) -> None:
-    """Flags that act only together with the flag `needed` (each added with default None): one
-    given without `needed` is refused as usage, naming it (it would change nothing, silently);
-    one not given takes its value from `defaults`.
+def workers() -> Callable[[str], int]:
+    """The argparse type of --workers (compare, sweep): local processes, 1..max_workers()."""
+    from forksim.parallel.executors import WORKERS_WHY, max_workers
+
+    return integer(1, max_workers(), why=WORKERS_WHY)
+
+
+def only_with(args: argparse.Namespace, needed: str | Sequence[str], defaults: dict[str, Any]) -> None:
+    """Flags that act only together with the flag `needed`, or with any of several (each added
+    with default None; a switch with action="store_true", default=None): one given without
+    `needed` is refused as usage, naming both (it would change nothing, silently); one not given
+    takes its value from `defaults`.
 
         only_with(args, "--video", {"--fps": 30.0, "--width-px": 640, "--height-px": 360})
+        only_with(args, ("--plot", "--video", "--against"), {"--high-speed-split-mm-s": 200.0})
     """
-    given = getattr(args, _dest(needed)) is not None
+    needs = (needed,) if isinstance(needed, str) else tuple(needed)
+    given = any(given_flag(args, n) for n in needs)
+    named = " or ".join(needs)
     for flag, default in defaults.items():
         dest = _dest(flag)
         if getattr(args, dest) is None:
             setattr(args, dest, default)
         elif not given:
-            raise UsageError(f"acts only with {needed}, which was not given; give {needed} or leave {flag} out",
+            were = "was" if len(needs) == 1 else "were"
+            raise UsageError(f"acts only with {named}, which {were} not given; give {named} or leave {flag} out",
                              flag)
+
+
+def exclusive(args: argparse.Namespace, flag: str, other: str, why: str) -> None:
+    """Two flags that contradict each other: both given is usage, naming both and `why`.
+
+        exclusive(args, "--quick", "--seeds", "--quick is one seed per scenario")
+    """
+    if given_flag(args, flag) and given_flag(args, other):
+        raise UsageError(f"excludes {other} ({why}); give one of them", flag)
+
+
+def given_flag(args: argparse.Namespace, flag: str) -> bool:
+    """Whether `flag` was given: its value is not its "absent" default (None, False, an empty list)."""
+    value = getattr(args, _dest(flag))
+    return value is not None and value is not False and value != []
 
 
 def _dest(flag: str) -> str:

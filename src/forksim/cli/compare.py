@@ -6,7 +6,7 @@ import json
 import os
 import sys
 
-from forksim.cli.common import Parser, check_fork, integer, resolving
+from forksim.cli.common import Parser, check_fork, exclusive, integer, resolving, workers
 from forksim.errors import ForksimError, UsageError
 
 #: Most seeds per scenario, chosen: 100 seeds x 10 scenarios x 7 dampers are 7000 rides, hours on a
@@ -20,12 +20,12 @@ def _parser() -> Parser:
     from forksim.compare.suite import DEFAULT_SEEDS
 
     ap = Parser(prog="forksim compare", description=__doc__)
-    ap.add_argument("--quick", action="store_true", help="one seed per scenario (a first look)")
+    ap.add_argument("--quick", action="store_true", help="one seed per scenario (a first look; not with --seeds)")
     ap.add_argument("--seeds", type=integer(1, MAX_SEEDS, why=SEEDS_WHY), default=None,
                     help=f"terrain seeds per scenario, 1..{MAX_SEEDS} (default {DEFAULT_SEEDS}; 1 with --quick)")
     ap.add_argument("--first-seed", type=integer(0), default=0, help="first terrain seed (default 0)")
-    ap.add_argument("--workers", type=integer(1), default=None,
-                    help="parallel ride processes (default: all cores, os.cpu_count())")
+    ap.add_argument("--workers", type=workers(), default=None,
+                    help="parallel ride processes, up to 4 per core (default: all cores, os.cpu_count())")
     ap.add_argument("--dask", metavar="ADDRESS", default=None,
                     help="run the rides on a Dask cluster (scheduler address, e.g. tcp://host:8786)")
     ap.add_argument("--scenario", action="append", default=[], metavar="NAME_OR_FILE",
@@ -43,7 +43,7 @@ def _parser() -> Parser:
     ap.add_argument("--sensitivity", action="store_true",
                     help="also ride the suite again with each uncertain input (forksim.compare.sensitivity.INPUTS) "
                          "set low and high, and show how the verdicts move")
-    ap.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    ap.add_argument("--list", action="store_true", help="list the scenarios and exit (with --json: as JSON)")
     ap.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars (as the other verbs)")
     return ap
@@ -83,7 +83,11 @@ def main(argv: list[str]) -> int:
     from forksim.compare.verdicts import verdict_counts
 
     args = _parser().parse_args(argv)
+    exclusive(args, "--quick", "--seeds", "--quick is one seed per scenario")
     if args.list:
+        if args.json:
+            print(json.dumps([{"name": s.name, "description": s.description} for s in scenarios()], indent=1))
+            return 0
         for s in scenarios():
             print(f"{s.name:<18} {s.description}")
         return 0

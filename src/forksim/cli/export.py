@@ -8,6 +8,8 @@ import sys
 import forksim.log
 from forksim import outputs
 from forksim.cli.common import Parser, integer, number
+from forksim.export.sst import START_UNIX_S_MAX
+from forksim.export.sufni import SENSOR_LENGTH_MAX_MM, SENSOR_LENGTH_WHY
 
 
 def main(argv: list[str]) -> int:
@@ -19,10 +21,11 @@ def main(argv: list[str]) -> int:
     sp.add_argument("log", help="a ride's .mcap log")
     sp.add_argument("-o", "--out", required=True, metavar="FILE.SST",
                     help="SST file to write (Sufni lists only names ending in upper-case .SST, e.g. 00001.SST)")
-    sp.add_argument("--sensor-length-mm", type=number(gt=0.0), default=None,
-                    help="linear sensor length (default: the stroke rounded up to the next 25 mm)")
-    sp.add_argument("--start-unix-s", type=integer(0), default=None,
-                    help="start time to write (default: the log's, its first fork sample; forksim logs "
+    sp.add_argument("--sensor-length-mm", type=number(gt=0.0, hi=SENSOR_LENGTH_MAX_MM, why=SENSOR_LENGTH_WHY),
+                    default=None, help=f"linear sensor length, up to {SENSOR_LENGTH_MAX_MM:g} mm (default: the "
+                                       "stroke rounded up to the next 25 mm)")
+    sp.add_argument("--start-unix-s", type=integer(0, START_UNIX_S_MAX, why="the SST header's int64"), default=None,
+                    help="start time to write, 0..2^63-1 (default: the log's, its first fork sample; forksim logs "
                          "count from 0, so 1970-01-01)")
     sp.add_argument("--json", action="store_true", help="print what was written and the setup as JSON")
     outputs.add_overwrite_flag(sp)
@@ -46,6 +49,15 @@ def main(argv: list[str]) -> int:
         if not out.path.name.endswith(_sufni.SUFNI_SUFFIX):
             print(f"note: Sufni lists only files ending in upper-case {_sufni.SUFNI_SUFFIX} (e.g. 00001.SST): "
                   "rename it before importing")
+    from forksim.replay import logged
+
+    if not logged.complete(log):     # the file holds what was simulated: written, exit 0, but said
+        from forksim.log.format import ending_line
+
+        e = logged.ending(log)
+        print(f"forksim export: warning: {args.log}: the ride did not run as configured "
+              f"({ending_line(e['outcome'], e['ended_at_s'], e['end_cause'])}); {out.path} holds its "
+              f"{out.samples / out.rate_hz:.1f} s up to there", file=sys.stderr)
     if out.clamped_low or out.clamped_high:
         print(f"forksim export: warning: {out.clamped_low} samples above full extension and {out.clamped_high} "
               f"beyond the {out.setup.sensor_length_mm:g} mm sensor were clamped to the count range",

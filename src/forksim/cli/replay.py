@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 
 import forksim.log
 from forksim import outputs
-from forksim.cli.common import Parser, integer, number, only_with
-from forksim.errors import LogError, UsageError
+from forksim.cli.common import Parser, given_flag, integer, number, only_with
+from forksim.errors import ForksimError, LogError, UsageError
 from forksim.replay import logged as _replay
+from forksim.replay.sufni import HIGH_SPEED_SPLIT_MM_S
 
 # Video bounds, chosen: 240 frames per second is the fastest common slow-motion camera rate (every
 # frame is a MuJoCo render); 3840 x 2160 is 4K UHD.
@@ -18,6 +18,8 @@ MAX_FPS = 240.0
 MAX_WIDTH_PX, MAX_HEIGHT_PX = 3840, 2160
 #: The video flags' values when --video is given without them (they act only with --video).
 VIDEO_DEFAULTS = {"--fps": 30.0, "--width-px": 640, "--height-px": 360}
+#: What --high-speed-split-mm-s acts on: the plots' histograms, the video's, the comparison's bands.
+SPLIT_USERS = ("--plot", "--video", "--against")
 #: The measured trace's flags' values when --against is given without them (they act only with it).
 AGAINST_DEFAULTS = {"--sensor-length-mm": None, "--sensor-resolution-bits": 12, "--measured-stroke-mm": None}
 
@@ -61,9 +63,10 @@ def main(argv: list[str]) -> int:
     _add_sufni_arguments(ap)
     outputs.add_overwrite_flag(ap)
     args = ap.parse_args(argv)
+    _check_sufni_arguments(args)           # before the defaults fill in what was not given
     only_with(args, "--video", VIDEO_DEFAULTS)
     only_with(args, "--against", AGAINST_DEFAULTS)
-    _check_sufni_arguments(args)
+    only_with(args, SPLIT_USERS, {"--high-speed-split-mm-s": HIGH_SPEED_SPLIT_MM_S})
     read = [args.log, args.against]               # what this replay reads: no output may land there
     if args.plot:
         from forksim.replay.plots import AGAINST_FILE, FILES, SUFNI_FILES
@@ -131,49 +134,60 @@ def main(argv: list[str]) -> int:
         versions = next(c.detail for c in checks if c.topic == "[versions]")
         hint = ("" if versions.startswith("same") else
                 f"; {versions}: the versions verify is tested with are in {_replay.TESTED_VERSIONS_FILE}")
-        print(f"forksim replay: {args.log}: verify: {bad.topic} differs ({bad.detail}){hint}", file=sys.stderr)
-        return 1
+        raise ForksimError(f"{args.log}: verify: {bad.topic} differs ({bad.detail}){hint}")
     if not _replay.complete(log) and not args.allow_incomplete:
         from forksim.log.format import ending_line
 
         ended = ending_line(summary["outcome"], summary["ended_at_s"], summary["end_cause"])
-        print(f"forksim replay: error: {args.log}: the ride did not run as configured ({ended}); "
-              "exit 1 (--allow-incomplete accepts it)", file=sys.stderr)
-        return 1
+        raise ForksimError(f"{args.log}: the ride did not run as configured ({ended}); "
+                           "exit 1 (--allow-incomplete accepts it)")
     return 0
 
 
 # --- Foxglove layout, Sufni's rules, measured against simulated ------------------------------------
 def _add_sufni_arguments(ap: argparse.ArgumentParser) -> None:
-    from forksim.replay.sufni import HIGH_SPEED_SPLIT_MM_S, SPLIT_MAX_MM_S
+    from forksim.replay.sufni import SPLIT_MAX_MM_S
 
     ap.add_argument("--foxglove-layout", metavar="PATH.json",
                     help="write a Foxglove layout for this log (3D, fork travel and rate, valve states, "
                          "rider accelerations, events)")
-    ap.add_argument("--high-speed-split-mm-s", default=HIGH_SPEED_SPLIT_MM_S,
+    ap.add_argument("--high-speed-split-mm-s", default=None,
                     type=number(gt=0.0, hi=SPLIT_MAX_MM_S, why="Sufni's own bound"),
-                    help=f"low/high-speed boundary of the velocity histograms [mm/s] (default "
-                         f"{HIGH_SPEED_SPLIT_MM_S:g}; Sufni's own default is 200)")
+                    help=f"low/high-speed boundary of the velocity histograms and bands [mm/s], with --plot, "
+                         f"--video or --against (default {HIGH_SPEED_SPLIT_MM_S:g}; Sufni's own default is 200)")
     g = ap.add_argument_group("measured against simulated")
     g.add_argument("--against", metavar="MEASURED",
                    help="a measured ride: Sufni SST v3 file (needs --sensor-length-mm) or CSV of time [s], "
                         "fork travel [mm]; prints the differences, draws against.png into --plot DIR")
-    g.add_argument("--sensor-length-mm", type=number(gt=0.0),
-                   help="the SST file's linear fork sensor length [mm]")
+    from forksim.export.sufni import SENSOR_LENGTH_MAX_MM, SENSOR_LENGTH_WHY
+
+    g.add_argument("--sensor-length-mm", type=number(gt=0.0, hi=SENSOR_LENGTH_MAX_MM, why=SENSOR_LENGTH_WHY),
+                   help=f"the SST file's linear fork sensor length [mm], up to {SENSOR_LENGTH_MAX_MM:g} (SST only)")
     g.add_argument("--sensor-resolution-bits", type=integer(1, 16, why="an SST sample is 16 bits"),
-                   help=f"the SST file's sensor resolution [bits] (default "
+                   help=f"the SST file's sensor resolution [bits] (SST only; default "
                         f"{AGAINST_DEFAULTS['--sensor-resolution-bits']})")
     g.add_argument("--measured-stroke-mm", type=number(gt=0.0),
                    help="the measured fork's stroke [mm], for Sufni's bottom-out rule (default: the log's travel)")
 
 
+#: The flags that describe an SST file's sensor: refused with a CSV, which holds travel already.
+SST_ONLY = ("--sensor-length-mm", "--sensor-resolution-bits")
+
+
 def _check_sufni_arguments(args) -> None:
-    """What the flags' types cannot see alone: an SST file needs its sensor's length."""
+    """What the flags' types cannot see alone: an SST file needs its sensor's length; a CSV, whose
+    travel is in mm already, takes no sensor flag (it would change nothing)."""
     if args.against and os.path.exists(args.against):
         from forksim.replay.against import is_sst
 
-        if is_sst(args.against) and args.sensor_length_mm is None:
-            raise UsageError(f"{args.against} is an SST file: give its sensor with --sensor-length-mm", "--against")
+        if is_sst(args.against):
+            if args.sensor_length_mm is None:
+                raise UsageError(f"{args.against} is an SST file: give its sensor with --sensor-length-mm", "--against")
+            return
+        for flag in SST_ONLY:
+            if given_flag(args, flag):
+                raise UsageError(f"describes an SST file's sensor, but --against {args.against} is a CSV of "
+                                 f"travel in mm; leave {flag} out", flag)
 
 
 def _read_measured(args):

@@ -6,7 +6,7 @@ import json
 import pathlib
 
 from forksim import outputs
-from forksim.cli.common import Parser, integer
+from forksim.cli.common import Parser, workers
 
 
 #: The files a sweep writes in its output folder (checked against the spec before it runs).
@@ -18,7 +18,8 @@ def main(argv: list[str]) -> int:
     ap.add_argument("spec", help="sweep spec TOML (see docs/sweep.md and sweeps/*.toml)")
     ap.add_argument("--out", default=None, help="output folder (default: logs/sweeps/<sweep name>)")
     ap.add_argument("--cache", default=None, help="case cache folder (default: <out>/cache)")
-    ap.add_argument("--workers", type=integer(1), default=1, help="local worker processes (default 1: in this process)")
+    ap.add_argument("--workers", type=workers(), default=1,
+                    help="local worker processes, up to 4 per core (default 1: in this process)")
     ap.add_argument("--dask", metavar="ADDRESS", default=None,
                     help="run the cases on a Dask distributed scheduler, e.g. tcp://host:8786")
     ap.add_argument("--no-plots", action="store_true", help="write the tables only")
@@ -33,12 +34,12 @@ def main(argv: list[str]) -> int:
     spec = load(args.spec)
     out = pathlib.Path(args.out) if args.out else outputs.child(pathlib.Path("logs") / "sweeps", spec.name,
                                                                  what=f"{args.spec}: sweep.name")
-    if args.dry_run:   # writes nothing, but names an output the real run would refuse
-        from forksim.errors import OutputError
-
-        for path, flag in ((out, "--out" if args.out else None), (args.cache and pathlib.Path(args.cache), "--cache")):
-            if path and path.exists() and not path.is_dir():
-                raise OutputError(f"{flag} {path}" if flag else str(path), "is a file, not a folder")
+    # a dry run makes nothing, but refuses an output the real run would refuse
+    outputs.output_dir(out, inputs=[args.spec], files=SWEEP_FILES, flag="--out" if args.out else None,
+                       create=not args.dry_run)
+    if args.cache:
+        outputs.output_dir(args.cache, inputs=[args.spec], flag="--cache", create=not args.dry_run)
+    if args.dry_run:
         cases = expand(spec)
         unique = {c.hash: c for c in cases}
         cache = CaseCache(args.cache or out / "cache", spec.evaluator)
@@ -47,9 +48,6 @@ def main(argv: list[str]) -> int:
         print(json.dumps(summary) if args.json else
               f"{spec.name}: {len(cases)} cases ({len(unique)} distinct), {cached} already cached")
         return 0
-    outputs.output_dir(out, inputs=[args.spec], files=SWEEP_FILES, flag="--out" if args.out else None)
-    if args.cache:
-        outputs.output_dir(args.cache, inputs=[args.spec], flag="--cache")
     res = run_sweep(spec, out, cache_dir=args.cache, workers=args.workers, dask_address=args.dask,
                     progress=not args.no_progress, plots=not args.no_plots)
     s = res.summary
@@ -64,6 +62,10 @@ def main(argv: list[str]) -> int:
         print(f"feasible designs (all constraints hold): {len(s['feasible'])}")
         for d in s["feasible"]:
             print("  " + ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in d.items()))
-    print(f"Pareto designs: {', '.join(d['design'] for d in s['pareto']) or 'none'}")
+    front = ', '.join(d['design'] for d in s['pareto']) or 'none'
+    if len(spec.objectives) == 1:   # one objective: its front is the best design, or the tied best
+        print(f"best design(s) on {spec.objectives[0].label}: {front}")
+    else:
+        print(f"Pareto designs: {front}")
     print(f"results: {out}/cases.csv, {out}/designs.csv, plots in {out}")
     return 0
