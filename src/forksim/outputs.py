@@ -91,8 +91,9 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
     """A file the verb is about to write, checked (module docstring); its folder exists after.
     An existing file is refused unless `replace` (the verb's --overwrite). `suffixes`: the names
     the file's format is known by (".toml"); another is refused as usage (UsageError, exit 2: a
-    params file named .json would hold TOML) before the file's existence is looked at (--overwrite
-    would not make the name right), as is an empty path or a name that is only the suffix."""
+    params file named .json would hold TOML) after the path's own checks but before the file's
+    existence is looked at (--overwrite would not make the name right), as is a name that is only
+    the suffix; an empty path is usage before anything."""
     if str(path) == "":
         raise UsageError("an empty path or name; give one, or leave the flag out", flag)
     p = pathlib.Path(path)
@@ -102,6 +103,7 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
             raise OutputError(shown, f"is the input {src}; writing there would destroy it, choose another path")
     if p.is_dir():
         raise OutputError(shown, "is a folder; give a file path")
+    _writable_folder(p.parent if str(p.parent) else pathlib.Path("."), shown)
     known = tuple(suffixes)
     if known and p.name.lower() in known:     # ".mcap": pathlib reads it as a hidden name, suffix ""
         raise UsageError(f"'{path}' is only the suffix: a {what} needs a name before {p.name} "
@@ -110,7 +112,6 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
         raise UsageError(f"'{path}': a {what}'s name ends in {_one_of(known)}", flag)
     if not replace and (p.exists() or p.is_symlink()):
         raise OutputError(shown, f"exists; give {OVERWRITE_FLAG} to replace it, or choose another path")
-    _writable_folder(p.parent if str(p.parent) else pathlib.Path("."), shown)
     return p
 
 

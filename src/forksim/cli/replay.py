@@ -184,6 +184,8 @@ def _check_sufni_arguments(args) -> None:
             if args.sensor_length_mm is None:
                 raise UsageError(f"{args.against} is an SST file: give its sensor with --sensor-length-mm", "--against")
             return
+        if args.against.lower().endswith(".sst"):   # named SST but not one: its reader says what it is
+            return
         for flag in SST_ONLY:
             if given_flag(args, flag):
                 raise UsageError(f"describes an SST file's sensor, but --against {args.against} is a CSV of "
