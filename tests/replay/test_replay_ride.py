@@ -274,32 +274,18 @@ def test_verify_names_the_libraries_whose_version_differs_from_the_logged_rides(
     assert changed.startswith("mujoco 0.0.1 (now ") and ", numpy 0.0.1 (now " in changed
 
 
-class EnvDamper:
+class EnvDamper(BrokenDamper):
     """A user's linear damper whose damping is read from FORKSIM_TEST_DAMPING when it is built: the
-    user's code changed between the ride and its --verify (as `test_replay_ride:EnvDamper`)."""
-
-    state_names = ("force_n",)
+    user's code changed between the ride and its --verify (as `test_replay_ride:EnvDamper`). Unlike
+    BrokenDamper, its force stays finite."""
 
     def __init__(self):
         import os
 
-        self.c = float(os.environ.get("FORKSIM_TEST_DAMPING", "1500"))
-        self._f = 0.0
-
-    def reset(self, travel_m):
-        self._f = 0.0
+        super().__init__(float(os.environ.get("FORKSIM_TEST_DAMPING", "1500")))
 
     def advance(self, dt_s, travel_m, rate_m_s):
         self._f = self.c * rate_m_s
-
-    def force_n(self):
-        return self._f
-
-    def rate_sensitivity_n_s_m(self):
-        return self.c
-
-    def state(self):
-        return np.array([self._f])
 
 
 def test_a_verify_that_differs_is_one_error_line(tmp_path, capsys, monkeypatch):
