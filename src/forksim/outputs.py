@@ -57,6 +57,10 @@ def _same(a: pathlib.Path, b: pathlib.Path) -> bool:
     return os.path.realpath(a) == os.path.realpath(b)
 
 
+#: What an empty path is told (here and as every text flag's argparse type, forksim.cli.common).
+EMPTY_VALUE = "an empty path or name; give one, or leave the flag out"
+
+
 def _inputs(inputs: Iterable[str | os.PathLike | None]) -> list[pathlib.Path]:
     return [pathlib.Path(p) for p in inputs if p is not None and str(p) != ""]
 
@@ -95,7 +99,7 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
     existence is looked at (--overwrite would not make the name right), as is a name that is only
     the suffix; an empty path is usage before anything."""
     if str(path) == "":
-        raise UsageError("an empty path or name; give one, or leave the flag out", flag)
+        raise UsageError(EMPTY_VALUE, flag)
     p = pathlib.Path(path)
     shown = f"{flag} {p}" if flag else str(p)
     for src in _inputs(inputs):
@@ -124,7 +128,7 @@ def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | 
     """A folder the verb writes `files` into, checked (module docstring); it exists after, unless
     not `create` (a dry run: checked the same way, nothing made)."""
     if str(path) == "":
-        raise UsageError("an empty path or name; give one, or leave the flag out", flag)
+        raise UsageError(EMPTY_VALUE, flag)
     d = pathlib.Path(path)
     shown = f"{flag} {d}" if flag else str(d)
     srcs = _inputs(inputs)

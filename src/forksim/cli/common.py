@@ -22,6 +22,7 @@ from typing import Any, Callable
 
 from forksim import schema
 from forksim.errors import InputError, UsageError
+from forksim.outputs import EMPTY_VALUE
 
 
 #: A command-line word that is a value, never a flag: a minus followed by a digit or a point
@@ -81,7 +82,7 @@ def not_empty(text: str) -> str:
     """The type of every flag whose value is text (a path, a name): an empty one names nothing, and
     a verb that tests `if args.out:` would otherwise drop it silently."""
     if text == "":
-        raise argparse.ArgumentTypeError("an empty path or name; give one, or leave the flag out")
+        raise argparse.ArgumentTypeError(EMPTY_VALUE)
     return text
 
 
