@@ -62,8 +62,8 @@ EXTERNAL = [
      [(0.0, signal.SIGINT)], signal.SIGINT),
     ("sweep: SIGTERM mid-sweep", ["sweep", "spec.toml", "--out", "sw", "--no-plots", "--no-progress"],
      [(0.0, signal.SIGTERM)], signal.SIGTERM),
-    # 1.5 s: a quiet machine re-simulates the 15 s log in about 2 s after reading it (it finished
-    # before a signal at 2.5 s); a busy one is still reading or setting up, which must end as cleanly
+    # 1.5 s: a quiet machine is re-simulating the 100 s log then (long_log); a busy one is still
+    # reading or setting up, which must end as cleanly
     ("replay --verify: SIGINT mid re-simulation", ["replay", "long.mcap", "--verify", "--no-progress"],
      [(1.5, signal.SIGINT)], signal.SIGINT),
     ("replay --verify: SIGTERM mid re-simulation", ["replay", "long.mcap", "--verify", "--no-progress"],
@@ -98,12 +98,14 @@ def _ready(argv, d):
 
 @pytest.fixture(scope="module")
 def long_log(tmp_path_factory):
-    """A 15 s ride's log: re-simulating it takes long enough (about 5 s) to be interrupted."""
+    """A 100 s ride's log (two-stage fork: the coupling's Python mode): `replay --verify` of it takes
+    ~6 s on a quiet machine (60 s: 3.9 s), so a signal 1.5 s in lands inside the re-simulation
+    (a 15 s log's verify had finished before it there once the ride got faster)."""
     from forksim.bike.config import RideConfig
     from forksim.bike.ride import run_ride
 
     path = tmp_path_factory.mktemp("long") / "long.mcap"
-    run_ride(RideConfig(terrain="square-edges", fork="two-stage", duration_s=15.0), log_path=path, progress=False)
+    run_ride(RideConfig(terrain="flat", fork="two-stage", duration_s=100.0), log_path=path, progress=False)
     return path
 
 
