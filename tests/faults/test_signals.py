@@ -32,8 +32,11 @@ SPEC = ('[sweep]\nname = "sig"\nevaluator = "dyno"\nsampler = "grid"\n[base]\n"d
         '"dyno.frequency_hz" = 4.0\n[parameters]\n"damper.cn.preload_n" = { min = 2.63, max = 10.52, n = 8 }\n'
         '"damper.cn.open_area_table.1.1" = { values = [4.5e-6, 9.0e-6, 18.0e-6] }\n')
 PY = " ".join(FORKSIM)
-#: A ride long enough (110 s on the 600 m flat, about 10 s of wall time) to be signalled mid-ride
-MID_RIDE = ["ride", "--terrain", "flat", "--duration-s", "110", "--no-progress"]
+#: A ride long enough to be signalled mid-ride: 230 s on the 600 m flat at 2.5 m/s with the
+#: two-stage fork (the coupling's Python mode), about 10 s of wall time on a quiet machine (110 s
+#: with the auto fork took ~3 s once the ride got faster, and one finished before its signal)
+MID_RIDE = ["ride", "--terrain", "flat", "--fork", "two-stage", "--speed-m-s", "2.5", "--duration-s", "230",
+            "--no-progress"]
 #: External signals: (name, argv, [(seconds after the handlers, signal), ...], the signal that ends it);
 #: a mid-ride or mid-sweep one counts its seconds from the first file the work writes (READY)
 EXTERNAL = [
