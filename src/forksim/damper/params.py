@@ -68,6 +68,23 @@ def _non_negative(doc: str = "", **kw):
     return param(ge=0.0, doc=doc, **kw)
 
 
+#: Each sized quantity's upper bound with its reason (the constants above): one pairing, used by
+#: every field of that kind.
+SIZE_BOUNDS = {
+    "mass": (MAX_MASS_KG, MASS_WHY), "spring": (MAX_SPRING_N_M, SPRING_WHY),
+    "damping": (MAX_DAMPING_N_S_M, DAMPING_WHY), "force": (MAX_FORCE_N, FORCE_WHY),
+    "length": (MAX_LENGTH_M, LENGTH_WHY), "area": (MAX_AREA_M2, AREA_WHY), "volume": (MAX_VOLUME_M3, VOLUME_WHY),
+    "pressure": (MAX_PRESSURE_PA, PRESSURE_WHY), "gravity": (MAX_GRAVITY_M_S2, GRAVITY_WHY),
+    "stop frequency": (MAX_STOP_FREQUENCY_RAD_S, STOP_WHY),
+}
+
+
+def _sized(kind: str, doc: str = "", *, zero: bool = False):
+    """A field of a sized kind (SIZE_BOUNDS): above 0 (at least 0 with `zero`), at most its kind's bound."""
+    le, why = SIZE_BOUNDS[kind]
+    return (_non_negative if zero else _positive)(doc, le=le, why=why)
+
+
 #: Most breakpoints of a valve's open-area table (the compiled model's fixed table size).
 MAX_TABLE_POINTS = 8
 
@@ -83,12 +100,12 @@ class ValveParams:
     m2) breakpoints: linear between them, zero below the first, constant above the last.
     """
 
-    mass_kg: float = _positive(le=MAX_MASS_KG, why=MASS_WHY)
-    spring_n_m: float = _non_negative(le=MAX_SPRING_N_M, why=SPRING_WHY)
-    damping_n_s_m: float = _non_negative(le=MAX_DAMPING_N_S_M, why=DAMPING_WHY)
-    preload_n: float = _non_negative(le=MAX_FORCE_N, why=FORCE_WHY)
-    stroke_m: float = _positive(le=MAX_LENGTH_M, why=LENGTH_WHY)
-    pressure_area_m2: float = _positive(le=MAX_AREA_M2, why=AREA_WHY)
+    mass_kg: float = _sized("mass")
+    spring_n_m: float = _sized("spring", zero=True)
+    damping_n_s_m: float = _sized("damping", zero=True)
+    preload_n: float = _sized("force", zero=True)
+    stroke_m: float = _sized("length")
+    pressure_area_m2: float = _sized("area")
     open_area_table: tuple[tuple[float, float], ...] = param(kind="pairs", doc="[displacement m, area m2] pairs")
     name: str = "valve"               # its key in DamperParams (cn, rn, cb, rb); not a TOML key
 
@@ -136,27 +153,27 @@ class DamperParams:
     """The damper leg: piston, film, four chambers, four valves, oil and gas."""
 
     # main piston (paper III.C); in the bike its mass belongs to MuJoCo's body
-    piston_mass_kg: float = _positive(le=MAX_MASS_KG, why=MASS_WHY)
-    piston_area_top_m2: float = _positive("A_m1, faces the lower (oil) chamber", le=MAX_AREA_M2, why=AREA_WHY)
-    piston_area_bottom_m2: float = _positive("A_m2, faces the bottom (air) chamber", le=MAX_AREA_M2, why=AREA_WHY)
-    rod_area_m2: float = _positive("A_m3 = A_m1 - A_m2, at atmosphere", le=MAX_AREA_M2, why=AREA_WHY)
-    piston_damping_n_s_m: float = _non_negative("C_m", le=MAX_DAMPING_N_S_M, why=DAMPING_WHY)
-    main_spring_n_m: float = _non_negative("k_m (the other leg; 0 in the paper scenario)", le=MAX_SPRING_N_M, why=SPRING_WHY)
-    piston_stroke_m: float = _positive("usable compression from x_m = 0", le=MAX_LENGTH_M, why=LENGTH_WHY)
-    piston_extension_m: float = _non_negative("usable extension below x_m = 0", le=MAX_LENGTH_M, why=LENGTH_WHY)
+    piston_mass_kg: float = _sized("mass")
+    piston_area_top_m2: float = _sized("area", "A_m1, faces the lower (oil) chamber")
+    piston_area_bottom_m2: float = _sized("area", "A_m2, faces the bottom (air) chamber")
+    rod_area_m2: float = _sized("area", "A_m3 = A_m1 - A_m2, at atmosphere")
+    piston_damping_n_s_m: float = _sized("damping", "C_m", zero=True)
+    main_spring_n_m: float = _sized("spring", "k_m (the other leg; 0 in the paper scenario)", zero=True)
+    piston_stroke_m: float = _sized("length", "usable compression from x_m = 0")
+    piston_extension_m: float = _sized("length", "usable extension below x_m = 0", zero=True)
     # separation film (III.E)
-    film_mass_kg: float = _positive(le=MAX_MASS_KG, why=MASS_WHY)
-    film_area_m2: float = _positive("A_s", le=MAX_AREA_M2, why=AREA_WHY)
-    film_damping_n_s_m: float = _non_negative("C_s", le=MAX_DAMPING_N_S_M, why=DAMPING_WHY)
+    film_mass_kg: float = _sized("mass")
+    film_area_m2: float = _sized("area", "A_s")
+    film_damping_n_s_m: float = _sized("damping", "C_s", zero=True)
     # chambers (III.F-H)
-    v_b0_m3: float = _positive(le=MAX_VOLUME_M3, why=VOLUME_WHY)
-    v_l0_m3: float = _positive(le=MAX_VOLUME_M3, why=VOLUME_WHY)
-    v_u0_m3: float = _positive(le=MAX_VOLUME_M3, why=VOLUME_WHY)
-    v_t0_m3: float = _positive(le=MAX_VOLUME_M3, why=VOLUME_WHY)
-    p_b0_pa: float = _positive(le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
-    p_l0_pa: float = _positive(le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
-    p_u0_pa: float = _positive(le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
-    p_t0_pa: float = _positive(le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
+    v_b0_m3: float = _sized("volume")
+    v_l0_m3: float = _sized("volume")
+    v_u0_m3: float = _sized("volume")
+    v_t0_m3: float = _sized("volume")
+    p_b0_pa: float = _sized("pressure")
+    p_l0_pa: float = _sized("pressure")
+    p_u0_pa: float = _sized("pressure")
+    p_t0_pa: float = _sized("pressure")
     atmospheric_pressure_pa: float = param(ge=3.0e4, le=1.1e5, why="air pressure from 9 km up to below sea level")
     # oil and gas
     bulk_modulus_pa: float = param(ge=1.0e8, le=1.0e10, why=BULK_MODULUS_WHY)
@@ -164,12 +181,12 @@ class DamperParams:
                                                    "at most 5/3 (monatomic)")
     discharge_coefficient: float = param(gt=0.0, le=1.0, why="an orifice passes at most its ideal flow")
     oil_density_kg_m3: float = param(ge=500.0, le=2000.0, why=DENSITY_WHY)
-    laminar_dp_pa: float = _positive("below ~this pressure drop the orifice law turns linear", le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
-    vapour_pressure_pa: float = _non_negative("cavitation floor (cavitating model only)", le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
-    cavitation_knee_pa: float = _positive("width above the floor over which the oil softens", le=MAX_PRESSURE_PA, why=PRESSURE_WHY)
-    bleed_area_m2: float = _non_negative("always-open bypass (0 = none)", le=MAX_AREA_M2, why=AREA_WHY)
-    gravity_m_s2: float = _non_negative(le=MAX_GRAVITY_M_S2, why=GRAVITY_WHY)
-    stop_frequency_rad_s: float = _positive("valve seat/stroke stops: stiffness m w^2, critical damping", le=MAX_STOP_FREQUENCY_RAD_S, why=STOP_WHY)
+    laminar_dp_pa: float = _sized("pressure", "below ~this pressure drop the orifice law turns linear")
+    vapour_pressure_pa: float = _sized("pressure", "cavitation floor (cavitating model only)", zero=True)
+    cavitation_knee_pa: float = _sized("pressure", "width above the floor over which the oil softens")
+    bleed_area_m2: float = _sized("area", "always-open bypass (0 = none)", zero=True)
+    gravity_m_s2: float = _sized("gravity", zero=True)
+    stop_frequency_rad_s: float = _sized("stop frequency", "valve seat/stroke stops: stiffness m w^2, critical damping")
     # valves
     cn: ValveParams = _valve()
     rn: ValveParams = _valve()
