@@ -32,6 +32,7 @@ import forksim.log
 from faults_oracle import Expect, attempt, write
 from forksim import resources
 from forksim.damper.params import BIKE, dump_params
+from forksim.log import format as fmt
 
 CLS = "bit flips and truncation"
 N_FLIPS = 50
@@ -245,6 +246,13 @@ def test_issue_a_corrupt_attachment_fails_replay_verify_and_is_not_rewritten(rid
             Expect(0, ("corrupt attachment",), stderr_lines=0,
                    check=lambda r: None if len(forksim.log.read(tmp_path / "fixed.mcap").attachments) == len(att) - 1
                    else "the corrupt attachment was copied"), extra_roots=())
+    # the ride's record is whole without it: replay says what was skipped and the ride's outcome stands
+    attempt(CLS, "a recovered log without a corrupt attachment: replay", ["replay", "fixed.mcap", "--json"], capfd,
+            tmp_path, Expect(0, ("fixed.mcap", "1 corrupt attachment(s) skipped"), stderr_lines=1, quiet_ok=True,
+                             check=lambda r: None if '"outcome": "finished"' in r.out else r.out[-300:]))
+    assert fmt.MODEL_ATTACHMENT not in forksim.log.read(tmp_path / "fixed.mcap").attachments  # the first one
+    attempt(CLS, "a recovered log without its model: export", ["export", "sufni", "fixed.mcap", "-o", "x.SST"],
+                capfd, tmp_path, Expect(1, (fmt.MODEL_ATTACHMENT, "skipped by forksim recover")))
 
 
 def test_issue_recover_exits_non_zero_when_it_recovers_nothing(ride, tmp_path, capfd):

@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 
 import forksim.log
 from forksim import outputs
 from forksim.cli.common import Parser, given_flag, integer, number, only_with
 from forksim.errors import ForksimError, LogError, UsageError
+from forksim.log.recover import lost_attachments
 from forksim.replay import logged as _replay
 from forksim.replay.sufni import HIGH_SPEED_SPLIT_MM_S
 
@@ -88,6 +90,9 @@ def main(argv: list[str]) -> int:
 
     log = forksim.log.read(args.log)
     summary = _replay.summary(log)
+    lost = lost_attachments(log)
+    if lost:
+        print(f"forksim replay: warning: {args.log}: {lost}", file=sys.stderr)
     checks = None
     if args.verify:
         checks = _replay.verify(log, progress=not args.no_progress)

@@ -97,7 +97,11 @@ def head_angle_deg(log) -> float:
     from forksim.log.writer import MODEL_ATTACHMENT
 
     if MODEL_ATTACHMENT not in log.attachments:
-        raise LogError(f"{log.path}: no {MODEL_ATTACHMENT} attachment to read the head angle from")
+        from forksim.log.recover import lost_attachments
+
+        why = lost_attachments(log)
+        raise LogError(f"{log.path}: no {MODEL_ATTACHMENT} attachment to read the head angle from"
+                       + (f" ({why})" if why else ""))
     model = model_from_bytes(log.attachments[MODEL_ATTACHMENT])
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)

@@ -100,14 +100,26 @@ class RecoverReport:
         return salvage_problems(self.record(""))
 
 
-def salvage_problems(record: dict[str, str]) -> list[str]:
-    """From a `forksim.recovered` record: what the salvage lost or could not vouch for."""
-    out = [f"{record[key]} {what}" for key, what in (
-        ("bad_chunks", "corrupt chunk(s) skipped"), ("bad_attachments", "corrupt attachment(s) skipped"),
-        ("undecodable_messages", "undecodable message(s) dropped")) if record.get(key, "0") != "0"]
-    if record.get("input_data_crc") == "mismatch" and not out:   # (a skipped record explains it)
+def salvage_problems(record: dict[str, str], *, attachments: bool = True) -> list[str]:
+    """From a `forksim.recovered` record: what the salvage lost or could not vouch for.
+    attachments=False: only what touches the ride's telemetry and configuration (a skipped
+    attachment, the model or the terrain a video and an export read, leaves the ride's record whole)."""
+    kinds = (("bad_chunks", "corrupt chunk(s) skipped"), ("bad_attachments", "corrupt attachment(s) skipped"),
+             ("undecodable_messages", "undecodable message(s) dropped"))
+    out = [f"{record[key]} {what}" for key, what in kinds
+           if record.get(key, "0") != "0" and (attachments or key != "bad_attachments")]
+    skipped = any(record.get(key, "0") != "0" for key, _ in kinds)
+    if record.get("input_data_crc") == "mismatch" and not skipped:   # (a skipped record explains it)
         out.append("its input's data-section CRC did not match (metadata may be damaged)")
     return out
+
+
+def lost_attachments(log) -> str | None:
+    """What `forksim recover` skipped of a RideLog's attachments (the model, the terrain), or None."""
+    if log.recovered is None or log.recovered.get("bad_attachments", "0") == "0":
+        return None
+    return (f"{log.recovered['bad_attachments']} corrupt attachment(s) skipped by forksim recover from "
+            f"{log.recovered.get('source', '?')}; attachments left: {', '.join(sorted(log.attachments)) or 'none'}")
 
 
 def _parse(buf, pos: int, end: int):

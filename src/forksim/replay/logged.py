@@ -42,8 +42,9 @@ def telemetry(log: RideLog) -> dict[str, dict[str, np.ndarray]]:
 def ending(log: RideLog) -> dict:
     """How the ride ended (outcome, ended_at_s, end_cause), from the log's completion marker; a log
     `forksim recover` salvaged with losses (a corrupt chunk skipped, a damaged record copied) is
-    incomplete whatever its input's marker said: its telemetry or configuration is not the ride's."""
-    problems = salvage_problems(log.recovered) if log.recovered is not None else []
+    incomplete whatever its input's marker said: its telemetry or configuration is not the ride's
+    (a skipped attachment alone is not: lost_attachments says it)."""
+    problems = _telemetry_losses(log)
     if log.completion is not None and not problems:
         return log.completion.summary_fields()
     if log.completion is not None:
@@ -60,8 +61,11 @@ def ending(log: RideLog) -> dict:
 
 def complete(log: RideLog) -> bool:
     """Whether the logged ride ran as configured (finished, or stopped at the end of its course)."""
-    return log.completion is not None and log.completion.complete and not (
-        log.recovered is not None and salvage_problems(log.recovered))
+    return log.completion is not None and log.completion.complete and not _telemetry_losses(log)
+
+
+def _telemetry_losses(log: RideLog) -> list[str]:
+    return salvage_problems(log.recovered, attachments=False) if log.recovered is not None else []
 
 
 def summary(log: RideLog) -> dict:

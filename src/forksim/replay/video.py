@@ -181,7 +181,10 @@ class VideoScene:
         if log.poses is None or log.poses.t_s.size == 0:
             raise LogError(f"{log.path}: no poses (/tf) to render")
         if MODEL_ATTACHMENT not in log.attachments:
-            raise LogError(f"{log.path}: no {MODEL_ATTACHMENT} attachment (the ride did not call set_scene)")
+            from forksim.log.recover import lost_attachments
+
+            why = lost_attachments(log) or "the ride did not call set_scene"
+            raise LogError(f"{log.path}: no {MODEL_ATTACHMENT} attachment to render ({why})")
         if width_px % 2 or height_px % 2 or width_px < 16 or height_px < 16:
             raise LogError(f"--video size must be even and >= 16 px, got {width_px}x{height_px}")
         model = model_from_bytes(log.attachments[MODEL_ATTACHMENT])
