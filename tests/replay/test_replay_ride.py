@@ -248,6 +248,27 @@ def test_a_rides_log_is_byte_identical_between_runs_with_a_users_damper(tmp_path
     assert json.loads(damper["params"]) == {"damping_n_s_m": 1400.0} and "0x" not in "".join(damper.values())
 
 
+def test_verify_names_a_users_damper_whose_file_changed_since_the_ride(tmp_path, monkeypatch):
+    plugin = tmp_path / "my_fork_plugin.py"
+    plugin.write_text("from forksim.damper.passive import LinearDamper\n\n\nclass Mine(LinearDamper):\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    path = tmp_path / "mine.mcap"
+    run_ride(RideConfig(terrain="flat", fork="my_fork_plugin:Mine", duration_s=0.3, planar=True), log_path=path,
+             progress=False)
+    log = forksim.log.read(path)
+    assert "source_sha256" in log.metadata["damper"]
+    checks = {c.topic: c for c in replay.verify(log, progress=False)}
+    assert checks["[damper]"].identical and all(c.identical for c in checks.values())
+    plugin.write_text(plugin.read_text() + "    # edited after the ride\n")
+    checks = {c.topic: c for c in replay.verify(log, progress=False)}
+    assert not checks["[damper]"].identical and "source_sha256" in checks["[damper]"].detail
+    assert checks["/fork"].identical                 # the same code still runs in this process
+
+
+def test_a_built_in_dampers_record_has_no_source_digest(ride):
+    assert "source_sha256" not in forksim.log.read(ride[0]).metadata["damper"]   # forksim's version says
+
+
 def test_the_default_rides_log_is_byte_identical_between_runs(tmp_path):
     paths = [tmp_path / f"default{i}.mcap" for i in range(2)]
     for path in paths:

@@ -4,7 +4,7 @@ so the same ride gives the same bytes.
 
 Records (one JSON value per key unless noted): `ride_config` (one key per RideConfig field),
 `terrain` (`spec`: the course as TOML-shaped data, `parse_spec` takes it back), `damper` (`spec`,
-`class` as module.qualname, `params`: the table of parameters `make_damper` builds it from: a
+`class` as module.qualname, `source_sha256` of a user's class's file, `params`: the table of parameters `make_damper` builds it from: a
 DamperParams table for the auto-tuning damper, the constructor's keyword arguments for the
 others and for a user's class), `spring` (`class`, `params`), `tire`, `fork_setup` (the seal
 friction, the plain fork's spring every fork is matched to and how closely this one's static curve
@@ -49,6 +49,22 @@ def damper_params(ride) -> dict:
     return {}  # a user's class built with no parameters
 
 
+def _source_digest(obj) -> dict[str, str]:
+    """{"source_sha256": ...} of the file defining a user's damper class, so that `replay --verify`
+    names a changed plugin; {} for forksim's own classes (its version says) or a class without a file."""
+    cls = type(obj)
+    if cls.__module__.split(".")[0] == "forksim":
+        return {}
+    import hashlib
+    import inspect
+
+    try:
+        with open(inspect.getfile(cls), "rb") as f:
+            return {"source_sha256": json.dumps(hashlib.sha256(f.read()).hexdigest())}
+    except (TypeError, OSError):
+        return {}
+
+
 def _plain(value):
     """numpy scalars as Python numbers; anything else JSON cannot take is refused (no reprs)."""
     if isinstance(value, np.generic):
@@ -79,7 +95,7 @@ def ride_metadata(ride) -> dict[str, dict[str, str]]:
         "terrain": {"spec": js(ride.terrain_spec.to_dict()), "seed": str(cfg.seed),
                     "length_m": repr(float(ride.terrain.length_m)), "dx_m": repr(float(ride.terrain.dx_m))},
         "damper": {"spec": js(cfg.fork), "class": js(_qualname(ride.damper)), "params": js(damper_params(ride)),
-                   "state_names": js(list(ride.damper.state_names))},
+                   "state_names": js(list(ride.damper.state_names)), **_source_digest(ride.damper)},
         "spring": {"class": js(_qualname(ride.spring)), "params": js(_params_of(ride.spring)),
                    "static_travel_m": js(float(ride.travel0_m))},
         "tire": {k: js(v) for k, v in dataclasses.asdict(ride.tire.params).items()},

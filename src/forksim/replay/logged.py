@@ -191,13 +191,14 @@ def _steps_held(log: RideLog) -> int:
 
 
 def _spec_checks(log: RideLog, metadata: dict) -> list[ChannelCheck]:
-    """The re-run's physics records (damper, spring, tyre, model hash) against the logged ones."""
+    """The re-run's physics records (damper, spring, tyre, model hash) against the logged ones, key
+    by key of the logged record (a key only the re-run has is one an older forksim did not write)."""
     out = []
     for name in ("damper", "spring", "tire", "model"):
         logged, rerun = log.metadata.get(name), metadata.get(name)
         if logged is None or rerun is None:
             continue
-        keys = sorted(k for k in set(logged) | set(rerun) if logged.get(k) != rerun.get(k))
+        keys = sorted(k for k in logged if logged[k] != rerun.get(k))
         out.append(ChannelCheck(f"[{name}]", not keys, "same" if not keys else f"differs in {', '.join(keys)}"))
     return out
 
