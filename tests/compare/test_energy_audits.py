@@ -18,9 +18,9 @@ from forksim.compare.scenarios import scenario
 from forksim.compare.signals import signals_from_telemetry
 
 
-def _window(name: str, damper: str):
+def _window(name: str, damper: str, seed: int = 0):
     sc = scenario(name)
-    cfg = suite.ride_config(sc, damper, 0)
+    cfg = suite.ride_config(sc, damper, seed)
     result = run_ride(cfg, progress=False)
     sig = signals_from_telemetry(result.telemetry, cfg, result.metadata)
     return Window(suite.metric_window(sig, sc), sc.pedalling)
@@ -97,3 +97,18 @@ def test_the_auto_forks_peak_axial_force_is_the_force_balance_on_the_lower_leg(n
     audit = next(a for a in audits if a.metric == "peak_fork_force_n")
     assert audit.ok, audit
     assert values["peak_fork_force_n"] == pytest.approx(audit.independent, rel=0.005), damper
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("damper", ["auto", "auto-onset"])
+def test_on_other_seeds_the_auto_forks_landing_force_is_the_force_balance(damper, seed):
+    # auto-onset, seed 1: the nearly locked fork decelerates to a stop on the bumper's edge. The
+    # damper's tangent at the extrapolated (rebound) rate, taken across the lock, made a period-2
+    # chatter, and the logged peak missed the balance by 5.1 %; the chord at a direction change
+    # (forksim.fork.coupling.chord) holds it within 0.1 %.
+    w = _window("drop-1.0m", damper, seed)
+    values, audits = ride_metrics(w)
+    audit = next(a for a in audits if a.metric == "peak_fork_force_n")
+    assert audit.ok, audit
+    assert values["peak_fork_force_n"] == pytest.approx(audit.independent, rel=0.01), (damper, seed)

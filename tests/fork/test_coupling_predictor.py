@@ -43,10 +43,13 @@ def stand_drop_mismatch(damper, height_m=0.3):
 @pytest.mark.parametrize("name", ["auto", "auto-onset", "auto-noqr"])
 def test_on_the_stand_the_force_applied_is_the_force_logged(name):
     # A 0.3 m drop: the locked oil column takes the landing, the valves open within a few steps.
+    # Within 2 %: at a direction change the applied force is the chord between the damper's steps at
+    # the two rates, off between them by how far the force bends (auto: 1.9 %, at the stop after the
+    # landing; forksim.fork.coupling's docstring); without the predictor, 4.5 %.
     mismatch, peak, out = stand_drop_mismatch(make_damper(name))
     assert peak > 1500.0                       # a hard landing
     assert out["damper.locked_out"].min() == 0.0 < out["damper.locked_out"].max()
-    assert mismatch <= 0.01 * peak, (name, mismatch, peak)
+    assert mismatch <= 0.02 * peak, (name, mismatch, peak)
 
 
 def test_on_the_stand_a_locked_columns_force_applied_is_the_force_logged():
@@ -85,11 +88,12 @@ def test_the_electronic_predicts_the_circuit_its_next_step_runs_in(latency_s):
 
 def test_without_the_predictor_the_applied_force_lags_the_damper():
     # The linear prediction F_n + S (v' - v) leaves out how the damper's force moves at constant rate
-    # (a locked column's stiffness times the step's travel, a valve opening): 6 % of the peak.
+    # (a locked column's stiffness times the step's travel, a valve opening): 4.5 % of the peak, 2.4
+    # times the predictor's worst (1.9 %, at a direction change: the chord's bend).
     with_predictor = stand_drop_mismatch(AutoTuningDamper())[0]
     mismatch, peak, _ = stand_drop_mismatch(Unpredicted())
     assert mismatch > 0.03 * peak
-    assert mismatch > 5.0 * with_predictor
+    assert mismatch > 2.0 * with_predictor
 
 
 def test_predict_is_the_step_advance_would_take_and_changes_nothing():

@@ -15,6 +15,9 @@ The coupling law. With the joint's travel x_n and rate v_n at the start of step 
       with the optional predictor (the auto-tuning, lockout and electronic dampers'):
         u_hat = 2 v_n - v_{n-1}                    (the start rate extrapolated by the last step's change)
         F_hat, S_hat = damper.predict(dt, x_n + u_hat dt, u_hat)   (its step there, not taken)
+        where u_hat v_n < 0 (a direction change predicted):
+        S_hat = (F_hat - F_v) / (u_hat - v_n),  F_v = damper.predict(dt, x_n + v_n dt, v_n)[0]
+                                                   (the chord through its steps at both rates)
       without it, or where it declines (None):
         u_hat = v_n,  F_hat = damper.force_n(),  S_hat = damper.rate_sensitivity_n_s_m()
     model.dof_damping[dof] = D_n = base + S_hat + K dt + D_f  (MuJoCo integrates joint damping implicitly)
@@ -40,7 +43,16 @@ peaks of the auto-tuning forks in the comparison's climb, sprint and square edge
 about its own step at the extrapolated end rate, the two agree within 0.1 % there
 (tests/compare/test_energy_audits.py; on the test stand, tests/fork/test_coupling_predictor.py).
 For a memoryless damper (F(v)) both give the same force; the predictor costs one more damper
-step per physics step.
+step per physics step. At a predicted direction change it costs two: there the damper's force
+bends (a column locked one way and open the other, a valve that acts one way), and the tangent
+at u_hat, extrapolated back across the bend, left the force at the rate the step actually kept
+out by up to a quarter. Where a nearly locked fork decelerated to a stop (drop-1.0m,
+`auto-onset`, seed 1) that drove a period-2 chatter, and the logged peak force missed the
+lowers' force balance by 5.1 %; with the chord the comparison's force-balance audits over
+seeds 0-2 of every edge and drop agree within 0.7 % (tests/compare/test_energy_audits.py).
+The chord is exact at both ends and off between them by how far the force bends: on the test
+stand's 0.3 m drop up to 1.9 % of the peak (the tangent there: 0.5 %, on that path; the
+tangent's misses are the larger ones in the ride).
 The joint's limit (MuJoCo's) is the hard stop behind the bumper; its force (`qfrc_constraint`
 on the dof) is logged on its own and counted in the axial force.
 
@@ -200,6 +212,16 @@ def predicted_rate(v, v_prev):
     return 2.0 * v - v_prev
 
 
+@njit(inline="always")
+def chord(f_u, u, f_v, v):
+    """S_hat where the predicted rate u changes direction from the start rate v (u v < 0): the
+    slope of the chord through the damper's predicted steps at u and at v, not its tangent at u. A
+    damper's force bends between the two directions (a lock or a valve acting one way), and the
+    tangent taken on one side and extrapolated across the bend misses the other side's force by
+    up to a quarter (module docstring). Both modes."""
+    return (f_u - f_v) / (u - v)
+
+
 @njit
 def friction_law(fstate, v, d_other, dt, inverse_mass, coulomb_n, breakout_n, breakout_velocity_m_s):
     """The seal friction's D_f for the step starting at rate v (module docstring), with the
@@ -229,9 +251,21 @@ def _prediction(fork, x, v):
     u = predicted_rate(v, fork.fstate[FSTATE.rate_prev_m_s])
     xh = min(max(x + u * dt, p[PARAM.range_lo_m]), p[PARAM.range_hi_m])
     if p[PARAM.stroke_lo_m] <= xh <= p[PARAM.stroke_hi_m] and math.isfinite(u):
-        # the step on a copy (AutoTuningDamper.predict's arithmetic); _advance starts from it
-        if predict_buffer(fork.buf, fork.trial, dt, xh, u, int(p[PARAM.substeps]), fork.P, fork.tab):
-            return fork.trial[BUF_FORCE], fork.trial[BUF_SENS], u
+        nsub = int(p[PARAM.substeps])
+        fv = 0.0
+        crossing = u * v < 0.0
+        if crossing:
+            xv = min(max(x + v * dt, p[PARAM.range_lo_m]), p[PARAM.range_hi_m])
+            if not (p[PARAM.stroke_lo_m] <= xv <= p[PARAM.stroke_hi_m]) or \
+                    not predict_buffer(fork.buf, fork.trial, dt, xv, v, nsub, fork.P, fork.tab):
+                return fork.buf[BUF_FORCE], fork.buf[BUF_SENS], v
+            fv = fork.trial[BUF_FORCE]
+        # the step on a copy (AutoTuningDamper.predict's arithmetic); _advance starts from it (so
+        # at a direction change the step at v is taken first: the one at u is the one kept)
+        if predict_buffer(fork.buf, fork.trial, dt, xh, u, nsub, fork.P, fork.tab):
+            fu = fork.trial[BUF_FORCE]
+            s = chord(fu, u, fv, v) if crossing else fork.trial[BUF_SENS]
+            return fu, s, u
     return fork.buf[BUF_FORCE], fork.buf[BUF_SENS], v
 
 
@@ -533,16 +567,32 @@ class ForkCoupling:
         if self._predict is None:
             return self._damper_force, self._sens, v
         u = float(predicted_rate(v, float(self._fstate[FSTATE.rate_prev_m_s])))
-        got = self._call("predict", self._predict, self._dt, self._damper_travel(x + u * self._dt), u, time_s=time_s)
+        fv = 0.0
+        crossing = u * v < 0.0
+        if crossing:
+            got = self._predicted(x, v, time_s)
+            if got is None:
+                return self._damper_force, self._sens, v
+            fv = got[0]
+        got = self._predicted(x, u, time_s)
         if got is None:
             return self._damper_force, self._sens, v
+        fd, s = got
+        if crossing:
+            s = float(chord(fd, u, fv, v))
+        return fd, s, u
+
+    def _predicted(self, x: float, u: float, time_s: float) -> tuple[float, float] | None:
+        """The damper's predicted step from (x, rate) at end rate u: (force, sensitivity), or None."""
+        got = self._call("predict", self._predict, self._dt, self._damper_travel(x + u * self._dt), u, time_s=time_s)
+        if got is None:
+            return None
         try:
             fd, s = got
         except (TypeError, ValueError):
             raise DamperError(self.damper_name, time_s, f"predict() must return (force, sensitivity) or None, "
                               f"got {got!r}") from None
-        fd, s = self._checked(fd, s, time_s, "predict()'s force", "predict()'s rate sensitivity")
-        return fd, s, u
+        return self._checked(fd, s, time_s, "predict()'s force", "predict()'s rate sensitivity")
 
     def _step_forces(self, v_end: float) -> None:
         """The friction and the hard stop's forces over the step that just ended at rate v_end (the
