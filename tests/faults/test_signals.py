@@ -73,8 +73,9 @@ EXTERNAL = [
      [(1.5, signal.SIGTERM)], signal.SIGTERM),
     ("paper --integrator reference: SIGTERM mid-run", ["paper", "--integrator", "reference", "--cycles", "50",
                                                       "--out", "paper"], [(3.0, signal.SIGTERM)], signal.SIGTERM),
-    ("validate bicycle: SIGINT mid-sweep", ["validate", "bicycle", "--no-progress", "--plot", "old.png", "--overwrite"],
-     [(3.0, signal.SIGINT)], signal.SIGINT),
+    # a sweep of 201 speeds (~5x the default 41): a faster linearizer still is mid-sweep at 3 s
+    ("validate bicycle: SIGINT mid-sweep", ["validate", "bicycle", "--no-progress", "--speeds-m-s", "0:10:0.05",
+                                            "--plot", "old.png", "--overwrite"], [(3.0, signal.SIGINT)], signal.SIGINT),
 ]
 #: stdout closed before the verb writes (`head -n 0` exits at once: `head -1` would race the
 #: verb's one write of its summary into the pipe's buffer)
