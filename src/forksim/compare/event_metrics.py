@@ -32,7 +32,7 @@ from forksim.compare.registry import Metric, Window, register
 from forksim.compare.signals import REAR_FN, REAR_X, Signals
 from forksim.metrics import event_windows as E
 from forksim.metrics.filters import filtered_accel
-from forksim.metrics.measures import peak_interpolated
+from forksim.metrics.measures import peak_abs, peak_interpolated, travel_used_fraction
 
 #: (quantity, label, unit, better); the keys are f"{kind}_{quantity}".
 QUANTITIES = (
@@ -62,18 +62,24 @@ def event_peaks(s: Signals) -> dict[str, float]:
     if not wins:
         return {}
     fs = s.fs_hz
-    series = {"bar_accel_m_s2": np.abs(filtered_accel(s.hands_az_m_s2, fs)),
-              "torso_accel_m_s2": np.abs(filtered_accel(s.torso_az_m_s2, fs)),
-              "fork_force_n": np.abs(s.fork_force_n), "shaft_speed_m_s": np.maximum(s.rate_m_s, 0.0),
-              "travel_pct": 100.0 * np.asarray(s.travel_m) / s.travel_max_m}
+    bar, torso = np.abs(filtered_accel(s.hands_az_m_s2, fs)), np.abs(filtered_accel(s.torso_az_m_s2, fs))
+    shaft = np.maximum(s.rate_m_s, 0.0)
+    travel = np.asarray(s.travel_m)
+    # the fork force and travel read by the whole ride's own functions (measures.peak_abs,
+    # travel_used_fraction), so that no window's peak can exceed the ride's, to the last bit
+    series = {"bar_accel_m_s2": lambda m: peak_interpolated(bar[m]),
+              "torso_accel_m_s2": lambda m: peak_interpolated(torso[m]),
+              "fork_force_n": lambda m: peak_abs(s.fork_force_n[m]),
+              "shaft_speed_m_s": lambda m: peak_interpolated(shaft[m]),
+              "travel_pct": lambda m: 100.0 * travel_used_fraction(travel[m], s.travel_max_m)}
     out: dict[str, float] = {}
     for w in wins:
         m = w.mask(s.t_s)
         if not np.any(m):
             continue
-        for q, x in series.items():
+        for q, peak in series.items():
             key = metric_key(w.kind, q)
-            out[key] = max(out.get(key, -np.inf), peak_interpolated(x[m]))
+            out[key] = max(out.get(key, -np.inf), peak(m))
     return out
 
 

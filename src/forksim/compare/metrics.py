@@ -123,7 +123,11 @@ def _audit_peak_fork_force(w: Window, value: float) -> Audit | None:
     bal = w.signals.extra.get(FORCE_BALANCE)
     if bal is None or not np.any(np.isfinite(bal)):
         return None
-    independent = float(np.nanmax(np.abs(np.asarray(bal, dtype=float))))
+    from forksim.metrics import measures as M
+
+    # read as the logged peak is (between samples); the balance's undefined samples (its first, a
+    # difference of the hub's velocity) hold no peak
+    independent = M.peak_abs(np.nan_to_num(np.asarray(bal, dtype=float), nan=0.0))
     return Audit("peak_fork_force_n", "force balance on the lower leg: tyre force less m a, along the axis",
                  value, independent, FORCE_BALANCE_TOLERANCE * abs(value))
 

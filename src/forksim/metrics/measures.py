@@ -116,9 +116,11 @@ def bob_m(travel_m, crank_angle_rad) -> float:
 
 
 def peak_abs(x) -> float:
-    """max |x| (for peak force, pressure, acceleration)."""
+    """max |x| read between samples (peak_interpolated), the one reading of a reported peak: a
+    whole ride's and each event window's (forksim.compare.event_metrics) alike, so no window's
+    peak can exceed the ride's."""
     a = _arr("signal", x)
-    return float(np.max(np.abs(a))) if a.size else 0.0
+    return peak_interpolated(np.abs(a)) if a.size else 0.0
 
 
 def peak_interpolated(x) -> float:
@@ -141,10 +143,11 @@ def peak_interpolated(x) -> float:
 
 
 def travel_used_fraction(travel_m, travel_max_m: float) -> float:
-    """Largest travel reached, as a fraction of the fork's travel."""
+    """Largest travel reached (read between samples, as every reported peak: peak_interpolated), as
+    a fraction of the fork's travel."""
     if not (np.isfinite(travel_max_m) and travel_max_m > 0):
         raise ParameterError(f"travel_max_m must be > 0, got {travel_max_m}")
-    return float(np.max(_arr("travel_m", travel_m)) / travel_max_m)
+    return peak_interpolated(_arr("travel_m", travel_m)) / travel_max_m
 
 
 def normal_force_variation(normal_force_n) -> float:
