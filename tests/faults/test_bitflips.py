@@ -156,8 +156,11 @@ def test_a_flipped_bit_in_a_ride_log(ride, tmp_path, capfd, i):
             Expect(0, check=kept_intact_chunks), extra_roots=())
     # the recovered log: the ride itself if nothing was lost, else incomplete (exit 1, one line)
     fixed = forksim.log.read(tmp_path / "fixed.mcap")     # (kept_intact_chunks read it)
+    # a skipped attachment (the model, the terrain) leaves the ride's record whole: replay warns, once
+    lost_attachment = fixed.recovered.get("bad_attachments", "0") != "0"
     lossless = fixed.channels["/fork"]["t_ns"].size == ride["log"].channels["/fork"]["t_ns"].size and \
-        fixed.recovered.get("input_data_crc") != "mismatch"
+        (fixed.recovered.get("input_data_crc") != "mismatch" or
+         (lost_attachment and fixed.recovered.get("bad_chunks", "0") == "0"))
 
     def truthful(r):
         if r.code == 0 and (not lossless or {**json.loads(r.out), "log": "ride.mcap"} != ride["json"]):
@@ -167,7 +170,8 @@ def test_a_flipped_bit_in_a_ride_log(ride, tmp_path, capfd, i):
         return None
 
     attempt(CLS, f"{name}: replay the recovered log", ["replay", "fixed.mcap", "--json"], capfd, tmp_path,
-            Expect((0, 1), ("fixed.mcap",), check=truthful))
+            Expect((0, 1), ("fixed.mcap",), check=truthful, stderr_lines=1 if lost_attachment else None,
+                   quiet_ok=lost_attachment))
 
 
 CUTS_FIXED = [0, 7, 8, 9, 40]   # empty, inside the magic, right after it, inside the header's length
@@ -233,6 +237,30 @@ def test_issue_one_flipped_byte_in_the_first_chunk_keeps_every_later_chunk(ride,
 
     attempt(CLS, "issue: a flipped byte in the first chunk: recover", ["recover", "ride.mcap", "-o", "fixed.mcap"],
             capfd, tmp_path, Expect(0, check=later_chunks_kept), extra_roots=())
+
+
+def test_a_salvage_with_a_gap_verifies_the_samples_it_kept(ride, tmp_path, capfd):
+    """A chunk mid-ride skipped by recover leaves a gap: `replay --verify` compares the re-run's
+    samples at the logged times (it compared the first N, and said that the 2.5 s ride it re-ran for
+    as many steps as the log held samples had ended, identical, at 1.5 s)."""
+    chunks = [r for r in _records(ride["raw"]) if r[2] == 0x06]
+    s, e, _ = chunks[2]                                           # the second second of telemetry
+    write(tmp_path / "ride.mcap", _flipped(ride["raw"], (s + e) // 2, 3))
+    attempt(CLS, "a chunk mid-ride: recover", ["recover", "ride.mcap", "-o", "fixed.mcap"], capfd, tmp_path,
+            Expect(0, ("1 corrupt chunk(s) skipped",), stderr_lines=0, quiet_ok=True), extra_roots=())
+
+    def kept_samples_identical(r):
+        verify = json.loads(r.out)["verify"]
+        bad = [f"{k}: {v['detail']}" for k, v in verify.items() if not v["identical"]]
+        if bad:
+            return "; ".join(bad)
+        if "gap" not in verify["/fork"]["detail"] or "2.500 s" not in verify["[ending]"]["detail"].split("re-run")[1]:
+            return f"{verify['/fork']['detail']} / {verify['[ending]']['detail']}"
+        return None
+
+    attempt(CLS, "a salvage with a gap: replay --verify", ["replay", "fixed.mcap", "--verify", "--json", "--no-progress",
+                                                         "--allow-incomplete"], capfd, tmp_path,
+            Expect(0, check=kept_samples_identical), extra_roots=())
 
 
 def test_issue_a_corrupt_attachment_fails_replay_verify_and_is_not_rewritten(ride, tmp_path, capfd):

@@ -261,7 +261,8 @@ def test_verify_names_a_users_damper_whose_file_changed_since_the_ride(tmp_path,
     assert checks["[damper]"].identical and all(c.identical for c in checks.values())
     plugin.write_text(plugin.read_text() + "    # edited after the ride\n")
     checks = {c.topic: c for c in replay.verify(log, progress=False)}
-    assert not checks["[damper]"].identical and "source_sha256" in checks["[damper]"].detail
+    detail = checks["[damper]"].detail
+    assert not checks["[damper]"].identical and "source_sha256" in detail and "my_fork_plugin.Mine" in detail
     assert checks["/fork"].identical                 # the same code still runs in this process
 
 

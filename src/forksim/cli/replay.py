@@ -90,9 +90,6 @@ def main(argv: list[str]) -> int:
 
     log = forksim.log.read(args.log)
     summary = _replay.summary(log)
-    lost = lost_attachments(log)
-    if lost:
-        print(f"forksim replay: warning: {args.log}: {lost}", file=sys.stderr)
     checks = None
     if args.verify:
         checks = _replay.verify(log, progress=not args.no_progress)
@@ -146,6 +143,9 @@ def main(argv: list[str]) -> int:
         ended = ending_line(summary["outcome"], summary["ended_at_s"], summary["end_cause"])
         raise ForksimError(f"{args.log}: the ride did not run as configured ({ended}); "
                            "exit 1 (--allow-incomplete accepts it)")
+    lost = lost_attachments(log)     # said last, once: an error above already names it where it matters
+    if lost:
+        print(f"forksim replay: warning: {args.log}: {lost}", file=sys.stderr)
     return 0
 
 

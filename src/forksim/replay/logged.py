@@ -121,7 +121,8 @@ def _time_ns(ch: dict) -> np.ndarray | None:
 
 def compare_channel(topic: str, logged: dict, rerun: dict, *, prefix: bool = False) -> ChannelCheck:
     """Compare one channel's fields exactly (NaN equals NaN); times on the integer-ns grid. With
-    prefix, the log may hold fewer samples than the re-run: the first ones are compared."""
+    prefix, the log may hold fewer samples than the re-run (a log cut short, or one a salvage left
+    a gap in): the re-run's samples at the logged times are compared."""
     fields = sorted(set(logged) - {"t_s", "t_ns"})
     other = sorted(set(rerun) - {"t_s", "t_ns"})
     if fields != other:
@@ -130,9 +131,17 @@ def compare_channel(topic: str, logged: dict, rerun: dict, *, prefix: bool = Fal
         return ChannelCheck(topic, False, f"fields differ: only in log {only_log}, only in re-run {only_run}")
     t_log, t_run = _time_ns(logged), _time_ns(rerun)
     n = t_log.size if t_log is not None else len(np.asarray(logged[fields[0]])) if fields else 0
+    held = ""
     if prefix and t_run is not None and t_run.size >= n:
-        rerun = {k: np.asarray(v)[:n] for k, v in rerun.items()}
-        t_run = t_run[:n]
+        if t_log is not None and n and not np.array_equal(t_log, t_run[:n]):
+            at = np.minimum(np.searchsorted(t_run, t_log), t_run.size - 1)   # the logged times among the re-run's
+            if np.array_equal(t_run[at], t_log):
+                held = f" (the log's {n} of the re-run's {at[-1] + 1} to its last: a gap a salvage left)"
+                rerun = {k: np.asarray(v)[at] for k, v in rerun.items()}
+                t_run = t_run[at]
+        else:
+            rerun = {k: np.asarray(v)[:n] for k, v in rerun.items()}
+            t_run = t_run[:n]
     if t_run is not None and t_log is not None and not np.array_equal(t_log, t_run):
         return ChannelCheck(topic, False, f"sample times differ ({t_log.size} logged, {t_run.size} re-run)")
     for f in fields:
@@ -143,10 +152,11 @@ def compare_channel(topic: str, logged: dict, rerun: dict, *, prefix: bool = Fal
         if not np.array_equal(a, b, equal_nan=True):
             bad = np.flatnonzero(~((a == b) | (np.isnan(a) & np.isnan(b))))
             i = int(bad[0])
-            t = f" (t = {t_log[i] * 1e-9:.4f} s)" if t_log is not None else ""
-            return ChannelCheck(topic, False, f"'{f}' first differs at sample {i}{t}: logged {float(a[i])!r}, "
+            # by time first: the channels start at different samples (a step's row, its accelerations)
+            at = f"t = {t_log[i] * 1e-9:.4f} s (the channel's sample {i})" if t_log is not None else f"sample {i}"
+            return ChannelCheck(topic, False, f"'{f}' first differs at {at}: logged {float(a[i])!r}, "
                                               f"re-run {float(b[i])!r}; {bad.size} samples differ")
-    return ChannelCheck(topic, True, f"{len(fields)} fields x {n} samples" + (" (the log's prefix)" if prefix else ""))
+    return ChannelCheck(topic, True, f"{len(fields)} fields x {n} samples" + (held or (" (the log's prefix)" if prefix else "")))
 
 
 def compare(log_channels: dict, rerun_channels: dict, *, prefix: bool = False) -> list[ChannelCheck]:
@@ -199,7 +209,11 @@ def _spec_checks(log: RideLog, metadata: dict) -> list[ChannelCheck]:
         if logged is None or rerun is None:
             continue
         keys = sorted(k for k in logged if logged[k] != rerun.get(k))
-        out.append(ChannelCheck(f"[{name}]", not keys, "same" if not keys else f"differs in {', '.join(keys)}"))
+        detail = "same" if not keys else f"differs in {', '.join(keys)}"
+        if "source_sha256" in keys:
+            cls = json.loads(logged["class"]) if "class" in logged else "the damper"
+            detail += f" (the file defining {cls} changed since the ride)"
+        out.append(ChannelCheck(f"[{name}]", not keys, detail))
     return out
 
 
@@ -245,8 +259,14 @@ def verify(log: RideLog, *, progress: bool = True) -> list[ChannelCheck]:
     from forksim.bike.ride import run_ride
 
     whole = complete(log)
-    config = rerun_config(log, steps=None if whole or (log.completion is not None and
-                                                        log.completion.outcome == fmt.DIVERGED) else _steps_held(log))
+    # as many steps as the ride did: all of them for a whole ride or a diverged one (which must
+    # diverge again), as its marker says for another (a gap a salvage left is not the ride's end),
+    # as many as the log holds without a marker (its writer was killed)
+    if whole or (log.completion is not None and log.completion.outcome == fmt.DIVERGED):
+        steps = None
+    else:
+        steps = log.completion.steps if log.completion is not None else _steps_held(log)
+    config = rerun_config(log, steps=steps)
     metadata, ended = {}, None
     try:
         result = run_ride(config, log_path=None, progress=progress)
@@ -261,7 +281,7 @@ def verify(log: RideLog, *, progress: bool = True) -> list[ChannelCheck]:
     checks += compare(log.channels, as_logged(log, channels), prefix=not whole)
     if log.completion is not None and log.completion.outcome in (fmt.FINISHED, fmt.DIVERGED):
         same = (ended.outcome == log.completion.outcome and
-                (ended.outcome != fmt.DIVERGED or (math.isclose(ended.t_end_s, log.completion.t_end_s, abs_tol=1e-9)
-                                                   and ended.cause == log.completion.cause)))
+                math.isclose(ended.t_end_s, log.completion.t_end_s, abs_tol=1e-9) and
+                (ended.outcome != fmt.DIVERGED or ended.cause == log.completion.cause))
         checks.append(ChannelCheck("[ending]", same, f"logged {log.completion.line()}; re-run {ended.line()}"))
     return checks
