@@ -12,7 +12,8 @@
 - a file path that is a folder, or a folder path that is a file;
 - a file that exists, unless the verb was given --overwrite (`replace`): a file the user had is
   never replaced by accident. A folder output (--plot DIR, --out DIR) holds the verb's own
-  named figures and reports, which each run writes again;
+  named figures and reports, which each run writes again: a marker file, OUTPUT_MARKER, says
+  they are forksim's, and a folder holding one of those names without it is refused;
 - a folder that cannot be written (probed by creating and removing a temporary file,
   which also catches read-only mounts and /proc, where permission bits say nothing for root).
 
@@ -123,10 +124,16 @@ def _one_of(suffixes: tuple[str, ...]) -> str:
     return suffixes[0] if len(suffixes) == 1 else f"one of {', '.join(suffixes)}"
 
 
+#: Left in every output folder a verb writes named files into: those files are then forksim's to
+#: write again. A folder holding one of them without it (the user's own cases.csv) is refused.
+OUTPUT_MARKER = ".forksim-output"
+
+
 def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
                files: Iterable[str] = (), flag: str | None = None, create: bool = True) -> pathlib.Path:
     """A folder the verb writes `files` into, checked (module docstring); it exists after, unless
     not `create` (a dry run: checked the same way, nothing made)."""
+    files = tuple(files)
     if str(path) == "":
         raise UsageError(EMPTY_VALUE, flag)
     d = pathlib.Path(path)
@@ -141,8 +148,25 @@ def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | 
                                          f"choose another folder")
     if d.exists() and not d.is_dir():
         raise OutputError(shown, "is a file, not a folder")
+    theirs = [name for name in files if (d / name).exists()] if d.is_dir() else []
+    if theirs and not (d / OUTPUT_MARKER).exists():
+        raise OutputError(shown, f"holds {theirs[0]}, which forksim did not write there (no {OUTPUT_MARKER} "
+                                 f"file beside it): choose another folder, or move it")
     _writable_folder(d, shown, create)
+    if create and files:
+        _MARKS.add(d.resolve())          # marked when the first output lands (`replacing`), not before
     return d
+
+
+#: The output folders this process checked, to mark as forksim's when an output is written there.
+_MARKS: set[pathlib.Path] = set()
+
+
+def _mark(folder: pathlib.Path) -> None:
+    marker = folder / OUTPUT_MARKER
+    if folder.resolve() in _MARKS and not marker.exists():
+        with contextlib.suppress(OSError):   # the output itself is written; a run after asks again
+            marker.write_text("forksim writes its outputs in this folder; each run replaces its own files\n")
 
 
 def safe_name(name: str, *, what: str) -> str:
@@ -177,6 +201,7 @@ def replacing(path: str | os.PathLike) -> Iterator[pathlib.Path]:
         os.chmod(tmp, 0o666 & ~_umask())   # as a plainly created file would be, not mkstemp's 0600
         yield pathlib.Path(tmp)
         os.replace(tmp, p)
+        _mark(p.parent)
     except BaseException as exc:
         if tmp is not None:
             with contextlib.suppress(OSError):

@@ -14,6 +14,7 @@ import pytest
 
 from faults_oracle import Expect, Job, attempt, judge, run_jobs, snapshot, write
 from forksim.damper.params import BIKE, dump_params
+from forksim.outputs import OUTPUT_MARKER
 
 CLS = "bad paths"
 LONG = "x" * 300 + "{ext}"      # past NAME_MAX (255)
@@ -103,6 +104,34 @@ def test_an_output_that_cannot_be_written_is_one_line(work, capfd, name, argv, p
     assert not made, made
 
 
+#: An output folder holding a file of one of the verb's names that forksim did not write there.
+FOREIGN = [
+    ("sweep --out", ["sweep", "s.toml", "--out", "mine", "--no-plots", "--no-progress"], "cases.csv"),
+    ("replay --plot", ["replay", "ride.mcap", "--plot", "mine"], "traces.png"),
+    ("paper --out", ["paper", "--cycles", "0.5", "--out", "mine"], "fig9.png"),
+    ("compare --out", ["compare", "--quick", "--scenario", "climb-seated", "--damper", "linear", "--no-dyno",
+                       "--no-progress", "--out", "mine"], "report.md"),
+]
+
+
+@pytest.mark.parametrize("name,argv,theirs", FOREIGN, ids=[f[0] for f in FOREIGN])
+def test_an_output_folder_with_the_users_own_file_of_that_name_is_refused(work, capfd, name, argv, theirs):
+    write(work / "mine" / theirs, "the user's own file, not forksim's\n")
+    attempt(CLS, f"{name} into a folder with the user's {theirs}", argv, capfd, work,
+            Expect(1, ("mine", theirs, "did not write")))
+    assert (work / "mine" / theirs).read_text() == "the user's own file, not forksim's\n"
+
+
+def test_a_sweep_rewrites_its_own_tables_in_its_folder(work, capfd):
+    argv = ["sweep", "s.toml", "--out", "sw", "--no-plots", "--no-progress"]
+    write(work / "s.toml", '[sweep]\nname = "s"\nevaluator = "dyno"\n[base]\n"damper.spec" = "linear"\n'
+                           '[parameters]\n"damper.damping_n_s_m" = { values = [400.0, 800.0] }\n')
+    attempt(CLS, "sweep into a new folder", argv, capfd, work, Expect(0), extra_roots=())
+    assert (work / "sw" / OUTPUT_MARKER).exists()
+    attempt(CLS, "sweep again into its own folder", argv, capfd, work, Expect(0, may_change=frozenset(
+        str(p) for p in (work / "sw").rglob("*") if p.is_file())))
+
+
 # ---- full disks while an output that exists is replaced -------------------------------------------
 
 def _file_size_limit(limit: int):
@@ -148,6 +177,8 @@ def full_disk_runs(tmp_path_factory, ride_log):
         (d / "ride.mcap").write_bytes(ride_log.read_bytes())
         if existing:
             write(d / existing, b"an earlier result the user keeps\n" * 5)
+            if "/" in existing:     # an earlier run's output folder: forksim's own files
+                write(d / existing.split("/")[0] / OUTPUT_MARKER, "an earlier run's marker\n")
         before = snapshot(d)
         jobs.append(Job(argv, d, timeout_s=300, preexec=_file_size_limit(limit)))
         dirs.append((d, before))
@@ -160,5 +191,5 @@ def test_a_full_disk_is_one_line_and_leaves_what_was_there(full_disk_runs, name,
     needle = "cannot write the log" if argv[0] == "ride" else "File too large"   # the MCAP writer's own words
     judge(CLS, f"full disk: {name}", run, Expect(1, (needle,)), before, [d])
     leftovers = [p.name for p in d.rglob("*") if p.is_file() and str(p) not in before
-                 and not p.name.endswith(".partial.mcap") and "cache" not in p.parts]
+                 and not p.name.endswith(".partial.mcap") and "cache" not in p.parts and p.name != OUTPUT_MARKER]
     assert not leftovers, leftovers       # no temporary file left behind

@@ -122,7 +122,7 @@ def main(argv: list[str]) -> int:
             records.append(shipped_record(d))
         else:
             make_damper(base_damper(d))
-    out = outputs.output_dir(args.out, flag="--out")
+    out = outputs.output_dir(args.out, files=("report.html", "report.md", "results.json"), flag="--out")
     if args.tuned:
         tuned_dampers, tuned_params, tuned_records = _tune(dampers, out, workers, args.dask, argv,
                                                            not args.no_progress)
