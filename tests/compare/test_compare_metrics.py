@@ -43,8 +43,9 @@ def test_ride_metrics_on_an_analytic_pedalling_ride():
     assert m["torso_wk_rms_m_s2"] == pytest.approx(1.2 / np.sqrt(2) * iso2631.magnitude(4.0), rel=0.02)
     assert m["hands_wk_rms_m_s2"] == pytest.approx(3.0 / np.sqrt(2) * iso2631.magnitude(8.0), rel=0.02)
     assert m["peak_bar_accel_m_s2"] == pytest.approx(3.0, rel=1e-3)
-    # C v + K x at its analytic maximum, K x_0 + X sqrt((2 wc C)^2 + K^2) (read between samples)
-    assert m["peak_fork_force_n"] == pytest.approx(K * 0.03 + X * np.hypot(2 * wc * C, K), rel=1e-6)
+    # C v + K x at its analytic maximum, K x_0 + X sqrt((2 wc C)^2 + K^2), to its largest 1 kHz sample
+    assert m["peak_fork_force_n"] == pytest.approx(K * 0.03 + X * np.hypot(2 * wc * C, K), rel=1e-4)
+    assert m["peak_fork_force_n"] == np.max(np.abs(_signals().fork_force_n))
     assert m["peak_damper_pressure_mpa"] == pytest.approx(2.1, rel=1e-3)
     assert m["travel_used_pct"] == pytest.approx(100 * 0.034 / 0.12, rel=1e-6)
     assert m["bottom_outs"] == 0

@@ -82,7 +82,7 @@ def test_the_peak_axial_fork_force_on_a_drop_is_the_force_balance_on_the_lower_l
     assert 0.0 <= s.t_s[i] - touchdown < 0.2, damper           # within 0.2 s of the front tyre's touchdown
     assert force[i] == pytest.approx(balance[j], rel=FORCE_BALANCE_TOLERANCE), damper
     values, audits = ride_metrics(w)
-    assert force[i] <= values["peak_fork_force_n"] <= 1.01 * force[i]   # read between the samples
+    assert values["peak_fork_force_n"] == force[i]              # a raw signal's peak: its largest sample
     assert next(a for a in audits if a.metric == "peak_fork_force_n").ok, damper
 
 

@@ -114,8 +114,8 @@ def test_on_a_real_edge_each_event_has_its_window_and_the_up_edge_ranks_the_fork
         assert 0 < k < np.count_nonzero(m) - 1
         values, _ = ride_metrics(Window(win, pedalling=False))
         peaks[damper] = values
-        # one reading of a peak: no event window's exceeds the whole ride's (the up-edge's hit is the
-        # ride's, read the same way: between samples)
+        # one reading of each quantity's peak: no event window's exceeds the whole ride's (the
+        # up-edge's hit is the ride's)
         for kind in ("up_edge", "rear_hit", "down_step"):
             assert values[f"{kind}_fork_force_n"] <= values["peak_fork_force_n"], (damper, kind)
             assert values[f"{kind}_travel_pct"] <= values["travel_used_pct"], (damper, kind)

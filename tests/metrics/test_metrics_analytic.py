@@ -106,9 +106,9 @@ def test_bottom_outs_count_hits_once_with_hysteresis():
 
 
 def test_peak_abs_and_bad_inputs():
-    # read between samples: the vertex of the parabola through |x| = 1, 7.5, 3
-    assert metrics.peak_abs([1.0, -7.5, 3.0]) == pytest.approx(7.5 + 0.125 * 2.0 ** 2 / 11.0)
-    assert metrics.peak_abs([7.5, 1.0, 3.0]) == 7.5          # at the record's end: as sampled
+    assert metrics.peak_abs([1.0, -7.5, 3.0]) == 7.5          # a raw signal's peak: its largest sample
+    # a filtered one's, between samples: the vertex of the parabola through 1, 7.5, 3
+    assert metrics.peak_interpolated([1.0, 7.5, 3.0]) == pytest.approx(7.5 + 0.125 * 2.0 ** 2 / 11.0)
     with pytest.raises(ParameterError, match="force_n has 2 samples"):
         metrics.damper_work_j([0.0, 1.0, 2.0], [1.0, 2.0], [1.0, 2.0, 3.0])
     with pytest.raises(ParameterError, match="strictly increasing"):

@@ -2,7 +2,8 @@
 
 For every reported event kind (forksim.metrics.event_windows: `up-edge`, `down-step`,
 `rear-hit`, `landing`) and each quantity below, one metric: the peak inside that event's
-window (read between samples, forksim.metrics.measures.peak_interpolated), the largest over the
+window (the filtered accelerations read between samples, forksim.metrics.measures.peak_interpolated;
+the raw force, shaft speed and travel as their largest sample, peak_abs), the largest over the
 course's events of that kind (the suite's courses have one each).
 The windows come from the course's features and the wheels' course positions (and tyre contact
 for landings) by the rules in forksim.metrics.event_windows; accelerations pass the SAE J211-1
@@ -65,12 +66,13 @@ def event_peaks(s: Signals) -> dict[str, float]:
     bar, torso = np.abs(filtered_accel(s.hands_az_m_s2, fs)), np.abs(filtered_accel(s.torso_az_m_s2, fs))
     shaft = np.maximum(s.rate_m_s, 0.0)
     travel = np.asarray(s.travel_m)
-    # the fork force and travel read by the whole ride's own functions (measures.peak_abs,
+    # the filtered accelerations read between samples; the raw fork force, shaft speed and travel
+    # as their largest sample, by the whole ride's own functions (measures.peak_abs,
     # travel_used_fraction), so that no window's peak can exceed the ride's, to the last bit
     series = {"bar_accel_m_s2": lambda m: peak_interpolated(bar[m]),
               "torso_accel_m_s2": lambda m: peak_interpolated(torso[m]),
               "fork_force_n": lambda m: peak_abs(s.fork_force_n[m]),
-              "shaft_speed_m_s": lambda m: peak_interpolated(shaft[m]),
+              "shaft_speed_m_s": lambda m: peak_abs(shaft[m]),
               "travel_pct": lambda m: 100.0 * travel_used_fraction(travel[m], s.travel_max_m)}
     out: dict[str, float] = {}
     for w in wins:

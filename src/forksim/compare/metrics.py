@@ -125,8 +125,8 @@ def _audit_peak_fork_force(w: Window, value: float) -> Audit | None:
         return None
     from forksim.metrics import measures as M
 
-    # read as the logged peak is (between samples); the balance's undefined samples (its first, a
-    # difference of the hub's velocity) hold no peak
+    # read as the logged peak is; the balance's undefined samples (its first, a difference of the
+    # hub's velocity) hold no peak
     independent = M.peak_abs(np.nan_to_num(np.asarray(bal, dtype=float), nan=0.0))
     return Audit("peak_fork_force_n", "force balance on the lower leg: tyre force less m a, along the axis",
                  value, independent, FORCE_BALANCE_TOLERANCE * abs(value))

@@ -116,11 +116,13 @@ def bob_m(travel_m, crank_angle_rad) -> float:
 
 
 def peak_abs(x) -> float:
-    """max |x| read between samples (peak_interpolated), the one reading of a reported peak: a
-    whole ride's and each event window's (forksim.compare.event_metrics) alike, so no window's
-    peak can exceed the ride's."""
+    """max |x|, the largest sample: the peak of a raw signal (the fork's force, its travel), whose
+    kinks (a valve cracking, the lock, the bumper) a parabola through three samples would overshoot
+    (by 1.2 % on a landing's stop, where the force dips between two samples); a filtered, band-limited
+    signal's peak is read between samples (peak_interpolated). The whole ride and each event window
+    read a quantity the same way, so no window's peak can exceed the ride's."""
     a = _arr("signal", x)
-    return peak_interpolated(np.abs(a)) if a.size else 0.0
+    return float(np.max(np.abs(a))) if a.size else 0.0
 
 
 def peak_interpolated(x) -> float:
@@ -143,11 +145,11 @@ def peak_interpolated(x) -> float:
 
 
 def travel_used_fraction(travel_m, travel_max_m: float) -> float:
-    """Largest travel reached (read between samples, as every reported peak: peak_interpolated), as
-    a fraction of the fork's travel."""
+    """Largest travel reached (the largest sample, as every raw signal's peak: peak_abs), as a
+    fraction of the fork's travel."""
     if not (np.isfinite(travel_max_m) and travel_max_m > 0):
         raise ParameterError(f"travel_max_m must be > 0, got {travel_max_m}")
-    return peak_interpolated(_arr("travel_m", travel_m)) / travel_max_m
+    return float(np.max(_arr("travel_m", travel_m))) / travel_max_m
 
 
 def normal_force_variation(normal_force_n) -> float:
