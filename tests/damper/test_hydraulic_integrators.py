@@ -44,6 +44,42 @@ def test_fixed_open_area_matches_steady_orifice_law(speed_m_s):
     assert (s["q1_m3_s"] - s["q3_m3_s"]) == pytest.approx(math.copysign(q, speed_m_s), rel=0.01)
 
 
+# The compiled helpers keep every vector in one workspace array at offsets (numba counts a
+# reference for each array a compiled call is handed); these pack separate arrays into one.
+def _residual(I, z, zold, dt, prescribed, f_m, P, tab):
+    """(ok, g): the residual of the iterate z from zold, through _be_solve's workspace layout."""
+    ws = np.zeros(I.BE_WORK)
+    ws[I._W_ZOLD:I._W_ZOLD + 16] = zold
+    ws[I._W_ZS:I._W_ZS + 16] = z
+    ok = I._residual(ws, I._W_ZS, dt, prescribed, f_m, P, tab, I._W_F, I._W_G)
+    return ok, ws[I._W_G:I._W_G + 16].copy()
+
+
+def _arrow_factor(I, jac):
+    """(ok, ws): the structured factor of jac, in a workspace [jac (row major), factor, b]."""
+    ws = np.concatenate([jac.ravel(), np.zeros(I.ARROW_WORK + 16)])
+    return I._arrow_factor(ws, 0, 256), ws
+
+
+def _arrow_solve(I, ws, b):
+    ob = 256 + I.ARROW_WORK
+    ws[ob:ob + 16] = b
+    I._arrow_solve(ws, 0, 256, ob)
+    return ws[ob:ob + 16].copy()
+
+
+def _lu_factor(I, a):
+    """(ok, ws): the dense LU of a, in a workspace [LU (row major), pivots, b]."""
+    ws = np.concatenate([a.ravel(), np.zeros(32)])
+    return I._lu_factor(ws, 0, 256, 16), ws
+
+
+def _lu_solve(I, ws, b):
+    ws[272:288] = b
+    I._lu_solve(ws, 0, 256, 272, 16)
+    return ws[272:288].copy()
+
+
 @pytest.mark.parametrize("prescribed", [True, False], ids=["prescribed", "force"])
 @pytest.mark.parametrize("cavitation", [False, True])
 def test_analytic_newton_matrix_matches_central_differences(cavitation, prescribed):
@@ -69,14 +105,14 @@ def test_analytic_newton_matrix_matches_central_differences(cavitation, prescrib
         ja = np.empty((n, n))
         I.jacobian_analytic(z, dt, prescribed, d._P, d._tab, ja)
         jfd = np.empty((n, n))
-        yt, f2, g2, g3 = (np.empty(n) for _ in range(4))
         for k in range(n):
             h = 1e-6 * max(abs(z[k]), I._SCALE[k])
             zp, zm = z.copy(), z.copy()
             zp[k] += h
             zm[k] -= h
-            assert I._residual(zp, zold, dt, prescribed, 300.0, d._P, d._tab, yt, f2, g2)
-            assert I._residual(zm, zold, dt, prescribed, 300.0, d._P, d._tab, yt, f2, g3)
+            ok_p, g2 = _residual(I, zp, zold, dt, prescribed, 300.0, d._P, d._tab)
+            ok_m, g3 = _residual(I, zm, zold, dt, prescribed, 300.0, d._P, d._tab)
+            assert ok_p and ok_m
             jfd[:, k] = (g2 - g3) / (2 * h)
         if prescribed:
             jfd[:2, :] = np.eye(n)[:2, :]
@@ -130,8 +166,8 @@ def test_structured_prescribed_solve_matches_dense_lu(case):
     I.to_solver(y, P, zold)
     zs = zold.copy()
     zs[0], zs[1] = y[0] + rate * dt, rate
-    yt, f, g = np.empty(n), np.empty(n), np.empty(n)
-    assert I._residual(zs, zold, dt, True, 0.0, P, tab, yt, f, g)
+    ok, g = _residual(I, zs, zold, dt, True, 0.0, P, tab)
+    assert ok
     jac = np.empty((n, n))
     I.jacobian_analytic(zs, dt, True, P, tab, jac)
     assert np.all(jac[~I.ARROW_PATTERN] == 0.0)          # the structure the solve relies on
@@ -139,23 +175,17 @@ def test_structured_prescribed_solve_matches_dense_lu(case):
         for ix in (8, 10):                               # cb, rb: identity rows, no coupling
             assert np.array_equal(jac[ix:ix + 2], np.eye(n)[ix:ix + 2])
             assert np.all(jac[:, ix] == np.eye(n)[:, ix])
-    arw = np.empty(I.ARROW_WORK)
-    assert I._arrow_factor(jac, arw)
-    scaled = jac * s[None, :] / s[:, None]
-    piv_s = np.empty(n)
-    assert I._lu_factor(scaled, piv_s, n)
-    raw = jac.copy()
-    piv_r = np.empty(n)
-    assert I._lu_factor(raw, piv_r, n)
+    ok, arw = _arrow_factor(I, jac)
+    assert ok
+    ok, lu_scaled = _lu_factor(I, jac * s[None, :] / s[:, None])
+    assert ok
+    ok, lu_raw = _lu_factor(I, jac)
+    assert ok
 
     def check(b):
-        x = b.copy()
-        I._arrow_solve(jac, arw, x)
-        ref = b / s
-        I._lu_solve(scaled, piv_s, ref, n)
-        ref *= s
-        x_raw = b.copy()
-        I._lu_solve(raw, piv_r, x_raw, n)
+        x = _arrow_solve(I, arw, b)
+        ref = _lu_solve(I, lu_scaled, b / s) * s
+        x_raw = _lu_solve(I, lu_raw, b)
         size = np.max(np.abs(ref) / s)
         assert np.max(np.abs(x - ref) / s) <= 1e-12 * size
         assert np.max(np.abs(x - x_raw) / s) <= 1e-6 * size
@@ -179,5 +209,5 @@ def test_structured_prescribed_solve_refuses_singular_matrices_as_dense_lu_does(
     for row, cols in ((5, slice(None)), (13, slice(None)), (12, 12)):
         bad = jac.copy()
         bad[row, cols] = 0.0
-        assert not I._arrow_factor(bad, np.empty(I.ARROW_WORK))
-        assert not I._lu_factor(bad.copy(), np.empty(n), n)
+        assert not _arrow_factor(I, bad)[0]
+        assert not _lu_factor(I, bad)[0]

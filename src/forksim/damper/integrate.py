@@ -51,11 +51,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from forksim.damper.model import (IP_B, IP_L, IP_T, IP_U, K_A1, K_A2, K_A3, K_ABLEED, K_AS, K_BETA, K_CD,
-                                  K_CAV, K_CM, K_CS, K_GAMMA, K_KM, K_MM, K_MS, K_PA, K_VALVE0, K_VB0, K_VL0, K_VT0,
-                                  K_VU0, N_STATES, STATE_SCALE, STOP_WIDTH_M, V_AREA, V_C, V_CSTOP, V_K, V_KSTOP,
-                                  V_MASS, V_ON, V_SDP, V_STROKE, VALVE_BLOCK, beta_eff, oil_potential, oil_pressure,
-                                  open_area, open_area_slope, phi, phi_slope, rhs, volumes_ok)
+from forksim.damper.model import (IP_B, IP_L, IP_T, IP_U, IX_M, IX_S, K_A1, K_A2, K_A3, K_ABLEED, K_AS, K_BETA,
+                                  K_CD, K_CAV, K_CM, K_CS, K_GAMMA, K_KM, K_MM, K_MS, K_PA, K_VALVE0, K_VB0, K_VL0,
+                                  K_VT0, K_VU0, N_STATES, STATE_SCALE, STOP_WIDTH_M, V_AREA, V_C, V_CSTOP, V_K,
+                                  V_KSTOP, V_MASS, V_ON, V_SDP, V_STROKE, VALVE_BLOCK, beta_eff, oil_potential,
+                                  oil_pressure, open_area, open_area_slope, phi, phi_slope, rhs, rhs_at,
+                                  volumes_ok_at)
 from forksim.errors import SimulationDiverged
 from forksim.jit import named_indices, njit
 
@@ -80,22 +81,24 @@ BUF_WORK = 3 * N_STATES + 2
 _A_SH = 48
 _A_HUB = _A_SH + 21
 ARROW_WORK = _A_HUB + 5
-# _be_solve's workspace: 9 vectors, the 4 flow slopes, the pivots (stored as floats), the
-# structured factor (_arrow_factor), the matrix
-_W_F, _W_F2, _W_G, _W_G2, _W_ZT, _W_YT, _W_ZOLD, _W_ZS, _W_DZ = (k * N_STATES for k in range(9))
-_W_DQ = 9 * N_STATES
+# _be_solve's workspace (one array, so numba counts one reference for it): 13 vectors (the last
+# four its inputs y, ydot, w and its output z), the 4 flow slopes, the pivots (stored as floats), the
+# structured factor (_arrow_factor), the matrix (row major)
+(_W_F, _W_F2, _W_G, _W_G2, _W_ZT, _W_YT, _W_ZOLD, _W_ZS, _W_DZ, _W_Y, _W_YDOT, _W_W,
+ _W_Z) = (k * N_STATES for k in range(13))
+_W_DQ = 13 * N_STATES
 _W_PIV = _W_DQ + 4
 _W_ARW = _W_PIV + N_STATES
 _W_JAC = _W_ARW + ARROW_WORK
 _W_DENSE = _W_JAC + N_STATES * N_STATES   # 1.0: the factor in jac, piv is the dense LU; 0.0: the arrow's
 _W_WARM = _W_DENSE + 1    # set by the caller: 1.0 = start from the iterate and factor in ws (_be_solve)
 BE_WORK = _W_WARM + 1
-# advance_prescribed's: z, w, y at the step start, w of the current attempt, the predictor
-# rate, then _be_solve's, then the step's record (_P_REC, REC layout), which with
-# y at the start, _be_solve's last iterate and factor and w = dz/du is what a step from the same
-# start over the same interval can start from (advance_from_prediction)
-_P_Z, _P_W, _P_Y0, _P_WT, _P_PR = (k * N_STATES for k in range(5))
-_P_BE = 5 * N_STATES
+# advance_prescribed's: w (dz/du of the accepted substeps), y at the step start, then _be_solve's,
+# then the step's record (_P_REC, REC layout), which with y at the start, _be_solve's last iterate
+# and factor and w is what a step from the same start over the same interval can start from
+# (advance_from_prediction)
+_P_W, _P_Y0 = 0, N_STATES
+_P_BE = 2 * N_STATES
 _P_REC = _P_BE + BE_WORK
 #: the record of advance_prescribed's last step: done (1.0: it converged; 0.0: none, failed or
 #: spent), its dt, end rate, end travel and substeps, and one_solve (1.0: one solve over the whole
@@ -103,56 +106,60 @@ _P_REC = _P_BE + BE_WORK
 REC = named_indices("StepRecord", ("done", "dt_s", "rate_m_s", "travel_m", "substeps", "one_solve"))
 PRESCRIBED_WORK = _P_REC + len(REC)
 BUF_SIZE = BUF_WORK + PRESCRIBED_WORK
+# the same, as offsets in a buffer
+_B_W, _B_Y0, _B_BE, _B_REC = (BUF_WORK + o for o in (_P_W, _P_Y0, _P_BE, _P_REC))
 #: where a buffer's step record starts (a prediction is forgotten by zeroing its `done`)
-BUF_RECORD = BUF_WORK + _P_REC
+BUF_RECORD = _B_REC
 
 
 @njit
-def _lu_factor(a, piv, n):
-    """In-place LU with partial pivoting; returns False if singular. piv: int or float array."""
+def _lu_factor(ws, oj, op, n):
+    """In-place LU with partial pivoting of the n x n matrix ws[oj:oj + n n] (row major), its pivots
+    into ws[op:op + n] (as floats); returns False if singular."""
     for k in range(n):
         p = k
-        big = abs(a[k, k])
+        big = abs(ws[oj + n * k + k])
         for i in range(k + 1, n):
-            if abs(a[i, k]) > big:
-                big = abs(a[i, k])
+            if abs(ws[oj + n * i + k]) > big:
+                big = abs(ws[oj + n * i + k])
                 p = i
         if big == 0.0:
             return False
-        piv[k] = p
+        ws[op + k] = p
         if p != k:
             for c in range(n):
-                t = a[k, c]
-                a[k, c] = a[p, c]
-                a[p, c] = t
-        inv = 1.0 / a[k, k]
+                t = ws[oj + n * k + c]
+                ws[oj + n * k + c] = ws[oj + n * p + c]
+                ws[oj + n * p + c] = t
+        inv = 1.0 / ws[oj + n * k + k]
         for i in range(k + 1, n):
-            a[i, k] *= inv
-            lik = a[i, k]
+            ws[oj + n * i + k] *= inv
+            lik = ws[oj + n * i + k]
             if lik != 0.0:
                 for c in range(k + 1, n):
-                    a[i, c] -= lik * a[k, c]
+                    ws[oj + n * i + c] -= lik * ws[oj + n * k + c]
     return True
 
 
 @njit
-def _lu_solve(a, piv, b, n):
+def _lu_solve(ws, oj, op, ob, n):
+    """ws[ob:ob + n] <- the solve with _lu_factor's factor at oj, op."""
     for k in range(n):
-        p = int(piv[k])
+        p = int(ws[op + k])
         if p != k:
-            t = b[k]
-            b[k] = b[p]
-            b[p] = t
+            t = ws[ob + k]
+            ws[ob + k] = ws[ob + p]
+            ws[ob + p] = t
     for i in range(n):
-        s = b[i]
+        s = ws[ob + i]
         for c in range(i):
-            s -= a[i, c] * b[c]
-        b[i] = s
+            s -= ws[oj + n * i + c] * ws[ob + c]
+        ws[ob + i] = s
     for i in range(n - 1, -1, -1):
-        s = b[i]
+        s = ws[ob + i]
         for c in range(i + 1, n):
-            s -= a[i, c] * b[c]
-        b[i] = s / a[i, i]
+            s -= ws[oj + n * i + c] * ws[ob + c]
+        ws[ob + i] = s / ws[oj + n * i + i]
 
 
 # -- the structured solve of prescribed mode ------------------------------------------------
@@ -183,26 +190,26 @@ ARROW_PATTERN = _arrow_pattern()
 
 
 @njit
-def _arrow_factor(jac, a):
-    """Factor the prescribed-mode Newton matrix jac (ARROW_PATTERN, not modified) into a
-    (ARROW_WORK floats): the leaves' inverses, their couplings to the hub, and the hub's 2x2 Schur
+def _arrow_factor(ws, oj, oa):
+    """Factor the prescribed-mode Newton matrix at ws[oj:oj + 256] (row major; ARROW_PATTERN, not
+    modified) into ws[oa:oa + ARROW_WORK]: the leaves' inverses, their couplings to the hub, and the hub's 2x2 Schur
     complement, LU with partial pivoting. False if a pivot is zero (a leaf or the reduced hub
     singular), where the caller falls back to the dense LU."""
     l, u = IP_L, IP_U
     # the hub's Schur complement, accumulated in m00..m11
-    m00 = jac[l, l]
-    m01 = jac[l, u]
-    m10 = jac[u, l]
-    m11 = jac[u, u]
-    if jac[IP_B, IP_B] == 0.0:
+    m00 = ws[oj + N_STATES * l + l]
+    m01 = ws[oj + N_STATES * l + u]
+    m10 = ws[oj + N_STATES * u + l]
+    m11 = ws[oj + N_STATES * u + u]
+    if ws[oj + N_STATES * IP_B + IP_B] == 0.0:
         return False
     for j in range(4):
         ix = 4 + 2 * j
         o = 12 * j
-        p = jac[ix, ix]
-        q = jac[ix, ix + 1]
-        r = jac[ix + 1, ix]
-        s = jac[ix + 1, ix + 1]
+        p = ws[oj + N_STATES * ix + ix]
+        q = ws[oj + N_STATES * ix + ix + 1]
+        r = ws[oj + N_STATES * (ix + 1) + ix]
+        s = ws[oj + N_STATES * (ix + 1) + ix + 1]
         det = p * s - q * r
         if det == 0.0:
             return False
@@ -211,41 +218,41 @@ def _arrow_factor(jac, a):
         i01 = -q * rd
         i10 = -r * rd
         i11 = p * rd
-        a[o] = i00
-        a[o + 1] = i01
-        a[o + 2] = i10
-        a[o + 3] = i11
+        ws[oa + o] = i00
+        ws[oa + o + 1] = i01
+        ws[oa + o + 2] = i10
+        ws[oa + o + 3] = i11
         # T = A^-1 J[leaf, hub]
-        c0l = jac[ix, l]
-        c0u = jac[ix, u]
-        c1l = jac[ix + 1, l]
-        c1u = jac[ix + 1, u]
+        c0l = ws[oj + N_STATES * ix + l]
+        c0u = ws[oj + N_STATES * ix + u]
+        c1l = ws[oj + N_STATES * (ix + 1) + l]
+        c1u = ws[oj + N_STATES * (ix + 1) + u]
         t00 = i00 * c0l + i01 * c1l
         t01 = i00 * c0u + i01 * c1u
         t10 = i10 * c0l + i11 * c1l
         t11 = i10 * c0u + i11 * c1u
-        a[o + 4] = t00
-        a[o + 5] = t01
-        a[o + 6] = t10
-        a[o + 7] = t11
+        ws[oa + o + 4] = t00
+        ws[oa + o + 5] = t01
+        ws[oa + o + 6] = t10
+        ws[oa + o + 7] = t11
         # K = J[hub, leaf] A^-1 (the leaf's share of the reduced right-hand side)
-        hlx = jac[l, ix]
-        hlv = jac[l, ix + 1]
-        hux = jac[u, ix]
-        huv = jac[u, ix + 1]
-        a[o + 8] = hlx * i00 + hlv * i10
-        a[o + 9] = hlx * i01 + hlv * i11
-        a[o + 10] = hux * i00 + huv * i10
-        a[o + 11] = hux * i01 + huv * i11
+        hlx = ws[oj + N_STATES * l + ix]
+        hlv = ws[oj + N_STATES * l + ix + 1]
+        hux = ws[oj + N_STATES * u + ix]
+        huv = ws[oj + N_STATES * u + ix + 1]
+        ws[oa + o + 8] = hlx * i00 + hlv * i10
+        ws[oa + o + 9] = hlx * i01 + hlv * i11
+        ws[oa + o + 10] = hux * i00 + huv * i10
+        ws[oa + o + 11] = hux * i01 + huv * i11
         m00 -= hlx * t00 + hlv * t10
         m01 -= hlx * t01 + hlv * t11
         m10 -= hux * t00 + huv * t10
         m11 -= hux * t01 + huv * t11
     # shaft/film block S on (x_s, v_s, p_t): inverse by cofactors
     c0, c1, c2 = 2, 3, IP_T
-    s00, s01, s02 = jac[c0, c0], jac[c0, c1], jac[c0, c2]
-    s10, s11, s12 = jac[c1, c0], jac[c1, c1], jac[c1, c2]
-    s20, s21, s22 = jac[c2, c0], jac[c2, c1], jac[c2, c2]
+    s00, s01, s02 = ws[oj + N_STATES * c0 + c0], ws[oj + N_STATES * c0 + c1], ws[oj + N_STATES * c0 + c2]
+    s10, s11, s12 = ws[oj + N_STATES * c1 + c0], ws[oj + N_STATES * c1 + c1], ws[oj + N_STATES * c1 + c2]
+    s20, s21, s22 = ws[oj + N_STATES * c2 + c0], ws[oj + N_STATES * c2 + c1], ws[oj + N_STATES * c2 + c2]
     k00 = s11 * s22 - s12 * s21
     k10 = s12 * s20 - s10 * s22
     k20 = s10 * s21 - s11 * s20
@@ -254,31 +261,31 @@ def _arrow_factor(jac, a):
         return False
     o = _A_SH
     rd = 1.0 / det
-    a[o] = k00 * rd
-    a[o + 1] = (s02 * s21 - s01 * s22) * rd
-    a[o + 2] = (s01 * s12 - s02 * s11) * rd
-    a[o + 3] = k10 * rd
-    a[o + 4] = (s00 * s22 - s02 * s20) * rd
-    a[o + 5] = (s02 * s10 - s00 * s12) * rd
-    a[o + 6] = k20 * rd
-    a[o + 7] = (s01 * s20 - s00 * s21) * rd
-    a[o + 8] = (s00 * s11 - s01 * s10) * rd
+    ws[oa + o] = k00 * rd
+    ws[oa + o + 1] = (s02 * s21 - s01 * s22) * rd
+    ws[oa + o + 2] = (s01 * s12 - s02 * s11) * rd
+    ws[oa + o + 3] = k10 * rd
+    ws[oa + o + 4] = (s00 * s22 - s02 * s20) * rd
+    ws[oa + o + 5] = (s02 * s10 - s00 * s12) * rd
+    ws[oa + o + 6] = k20 * rd
+    ws[oa + o + 7] = (s01 * s20 - s00 * s21) * rd
+    ws[oa + o + 8] = (s00 * s11 - s01 * s10) * rd
     for h in range(2):
         hc = IP_L + h
         # T_S[:, h] = S^-1 J[shaft, hub h], at o + 9 + 3 h
-        e0, e1, e2 = jac[c0, hc], jac[c1, hc], jac[c2, hc]
+        e0, e1, e2 = ws[oj + N_STATES * c0 + hc], ws[oj + N_STATES * c1 + hc], ws[oj + N_STATES * c2 + hc]
         for i in range(3):
-            a[o + 9 + 3 * h + i] = a[o + 3 * i] * e0 + a[o + 3 * i + 1] * e1 + a[o + 3 * i + 2] * e2
+            ws[oa + o + 9 + 3 * h + i] = ws[oa + o + 3 * i] * e0 + ws[oa + o + 3 * i + 1] * e1 + ws[oa + o + 3 * i + 2] * e2
     for h in range(2):
         hr = IP_L + h
         # K_S[h, :] = J[hub h, shaft] S^-1, at o + 15 + 3 h
-        e0, e1, e2 = jac[hr, c0], jac[hr, c1], jac[hr, c2]
+        e0, e1, e2 = ws[oj + N_STATES * hr + c0], ws[oj + N_STATES * hr + c1], ws[oj + N_STATES * hr + c2]
         for i in range(3):
-            a[o + 15 + 3 * h + i] = e0 * a[o + i] + e1 * a[o + 3 + i] + e2 * a[o + 6 + i]
-    m00 -= jac[l, c0] * a[o + 9] + jac[l, c1] * a[o + 10] + jac[l, c2] * a[o + 11]
-    m01 -= jac[l, c0] * a[o + 12] + jac[l, c1] * a[o + 13] + jac[l, c2] * a[o + 14]
-    m10 -= jac[u, c0] * a[o + 9] + jac[u, c1] * a[o + 10] + jac[u, c2] * a[o + 11]
-    m11 -= jac[u, c0] * a[o + 12] + jac[u, c1] * a[o + 13] + jac[u, c2] * a[o + 14]
+            ws[oa + o + 15 + 3 * h + i] = e0 * ws[oa + o + i] + e1 * ws[oa + o + 3 + i] + e2 * ws[oa + o + 6 + i]
+    m00 -= ws[oj + N_STATES * l + c0] * ws[oa + o + 9] + ws[oj + N_STATES * l + c1] * ws[oa + o + 10] + ws[oj + N_STATES * l + c2] * ws[oa + o + 11]
+    m01 -= ws[oj + N_STATES * l + c0] * ws[oa + o + 12] + ws[oj + N_STATES * l + c1] * ws[oa + o + 13] + ws[oj + N_STATES * l + c2] * ws[oa + o + 14]
+    m10 -= ws[oj + N_STATES * u + c0] * ws[oa + o + 9] + ws[oj + N_STATES * u + c1] * ws[oa + o + 10] + ws[oj + N_STATES * u + c2] * ws[oa + o + 11]
+    m11 -= ws[oj + N_STATES * u + c0] * ws[oa + o + 12] + ws[oj + N_STATES * u + c1] * ws[oa + o + 13] + ws[oj + N_STATES * u + c2] * ws[oa + o + 14]
     # the hub's 2x2, partial pivoting
     swap = abs(m10) > abs(m00)
     if swap:
@@ -290,112 +297,135 @@ def _arrow_factor(jac, a):
     if u11 == 0.0:
         return False
     o = _A_HUB
-    a[o] = 1.0 if swap else 0.0
-    a[o + 1] = m00
-    a[o + 2] = m01
-    a[o + 3] = l10
-    a[o + 4] = u11
+    ws[oa + o] = 1.0 if swap else 0.0
+    ws[oa + o + 1] = m00
+    ws[oa + o + 2] = m01
+    ws[oa + o + 3] = l10
+    ws[oa + o + 4] = u11
     return True
 
 
 @njit
-def _arrow_solve(jac, a, b):
-    """Solve jac x = b in place with the factor a of _arrow_factor (jac: the unfactored matrix)."""
+def _arrow_solve(ws, oj, oa, ob):
+    """Solve J x = b in place, b at ws[ob:ob + 16], with _arrow_factor's factor at oa of the
+    unfactored matrix J at oj."""
     l, u = IP_L, IP_U
-    x0 = b[0]                                   # rows 0-1: identity
-    x1 = b[1]
-    b[IP_B] = (b[IP_B] - jac[IP_B, 0] * x0 - jac[IP_B, 1] * x1) / jac[IP_B, IP_B]
+    x0 = ws[ob + 0]                                   # rows 0-1: identity
+    x1 = ws[ob + 1]
+    ws[ob + IP_B] = (ws[ob + IP_B] - ws[oj + N_STATES * IP_B + 0] * x0 - ws[oj + N_STATES * IP_B + 1] * x1) / ws[oj + N_STATES * IP_B + IP_B]
     # reduced right-hand side of the hub: b_hub - J[hub, 0:2] x_m,v_m - sum K_leaf b_leaf
-    rl = b[l] - jac[l, 0] * x0 - jac[l, 1] * x1
-    ru = b[u] - jac[u, 0] * x0 - jac[u, 1] * x1
+    rl = ws[ob + l] - ws[oj + N_STATES * l + 0] * x0 - ws[oj + N_STATES * l + 1] * x1
+    ru = ws[ob + u] - ws[oj + N_STATES * u + 0] * x0 - ws[oj + N_STATES * u + 1] * x1
     for j in range(4):
         ix = 4 + 2 * j
         o = 12 * j
-        bx = b[ix]
-        bv = b[ix + 1]
-        rl -= a[o + 8] * bx + a[o + 9] * bv
-        ru -= a[o + 10] * bx + a[o + 11] * bv
-        b[ix] = a[o] * bx + a[o + 1] * bv       # A^-1 b, corrected below
-        b[ix + 1] = a[o + 2] * bx + a[o + 3] * bv
+        bx = ws[ob + ix]
+        bv = ws[ob + ix + 1]
+        rl -= ws[oa + o + 8] * bx + ws[oa + o + 9] * bv
+        ru -= ws[oa + o + 10] * bx + ws[oa + o + 11] * bv
+        ws[ob + ix] = ws[oa + o] * bx + ws[oa + o + 1] * bv       # A^-1 b, corrected below
+        ws[ob + ix + 1] = ws[oa + o + 2] * bx + ws[oa + o + 3] * bv
     o = _A_SH
-    b0 = b[2]
-    b1 = b[3]
-    b2 = b[IP_T]
-    rl -= a[o + 15] * b0 + a[o + 16] * b1 + a[o + 17] * b2
-    ru -= a[o + 18] * b0 + a[o + 19] * b1 + a[o + 20] * b2
-    b[2] = a[o] * b0 + a[o + 1] * b1 + a[o + 2] * b2
-    b[3] = a[o + 3] * b0 + a[o + 4] * b1 + a[o + 5] * b2
-    b[IP_T] = a[o + 6] * b0 + a[o + 7] * b1 + a[o + 8] * b2
+    b0 = ws[ob + 2]
+    b1 = ws[ob + 3]
+    b2 = ws[ob + IP_T]
+    rl -= ws[oa + o + 15] * b0 + ws[oa + o + 16] * b1 + ws[oa + o + 17] * b2
+    ru -= ws[oa + o + 18] * b0 + ws[oa + o + 19] * b1 + ws[oa + o + 20] * b2
+    ws[ob + 2] = ws[oa + o] * b0 + ws[oa + o + 1] * b1 + ws[oa + o + 2] * b2
+    ws[ob + 3] = ws[oa + o + 3] * b0 + ws[oa + o + 4] * b1 + ws[oa + o + 5] * b2
+    ws[ob + IP_T] = ws[oa + o + 6] * b0 + ws[oa + o + 7] * b1 + ws[oa + o + 8] * b2
     # the hub
     oh = _A_HUB
-    if a[oh] != 0.0:
+    if ws[oa + oh] != 0.0:
         rl, ru = ru, rl
-    ru -= a[oh + 3] * rl
-    hu = ru / a[oh + 4]
-    hl = (rl - a[oh + 2] * hu) / a[oh + 1]
-    b[l] = hl
-    b[u] = hu
+    ru -= ws[oa + oh + 3] * rl
+    hu = ru / ws[oa + oh + 4]
+    hl = (rl - ws[oa + oh + 2] * hu) / ws[oa + oh + 1]
+    ws[ob + l] = hl
+    ws[ob + u] = hu
     # the leaves: x_leaf = A^-1 b_leaf - T x_hub
     for j in range(4):
         ix = 4 + 2 * j
         oj = 12 * j
-        b[ix] -= a[oj + 4] * hl + a[oj + 5] * hu
-        b[ix + 1] -= a[oj + 6] * hl + a[oj + 7] * hu
-    b[2] -= a[o + 9] * hl + a[o + 12] * hu
-    b[3] -= a[o + 10] * hl + a[o + 13] * hu
-    b[IP_T] -= a[o + 11] * hl + a[o + 14] * hu
+        ws[ob + ix] -= ws[oa + oj + 4] * hl + ws[oa + oj + 5] * hu
+        ws[ob + ix + 1] -= ws[oa + oj + 6] * hl + ws[oa + oj + 7] * hu
+    ws[ob + 2] -= ws[oa + o + 9] * hl + ws[oa + o + 12] * hu
+    ws[ob + 3] -= ws[oa + o + 10] * hl + ws[oa + o + 13] * hu
+    ws[ob + IP_T] -= ws[oa + o + 11] * hl + ws[oa + o + 14] * hu
 
 
 @njit(inline="always")
-def _newton_solve(jac, piv, arw, dense, b):
-    """b <- jac^-1 b with whichever factor _be_solve made: dense LU (in jac, piv) or structured (arw)."""
+def _newton_solve(ws, ob, dense):
+    """ws[ob:ob + 16] <- J^-1 of it with whichever factor _be_solve made in its workspace ws (from
+    0): dense LU (in its jac, piv) or structured (arw)."""
     if dense:
-        _lu_solve(jac, piv, b, N_STATES)
+        _lu_solve(ws, _W_JAC, _W_PIV, ob, N_STATES)
     else:
-        _arrow_solve(jac, arw, b)
+        _arrow_solve(ws, _W_JAC, _W_ARW, ob)
+
+
+@njit(inline="always")
+def to_solver_at(y, oy, P, z, oz):
+    """Solver coordinates z[oz:oz + 16] of the state y[oy:oy + 16]: p_l, p_u replaced by their oil
+    potentials (y and z may be one array)."""
+    for i in range(N_STATES):
+        z[oz + i] = y[oy + i]
+    z[oz + IP_L] = oil_potential(y[oy + IP_L], P)
+    z[oz + IP_U] = oil_potential(y[oy + IP_U], P)
+
+
+@njit(inline="always")
+def from_solver_at(z, oz, P, y, oy):
+    """The inverse of to_solver_at."""
+    for i in range(N_STATES):
+        y[oy + i] = z[oz + i]
+    y[oy + IP_L] = oil_pressure(z[oz + IP_L], P)
+    y[oy + IP_U] = oil_pressure(z[oz + IP_U], P)
 
 
 @njit(inline="always")
 def to_solver(y, P, z):
     """Solver coordinates: the state with p_l, p_u replaced by their oil potentials."""
-    for i in range(N_STATES):
-        z[i] = y[i]
-    z[IP_L] = oil_potential(y[IP_L], P)
-    z[IP_U] = oil_potential(y[IP_U], P)
-
-
-@njit(inline="always")
-def from_solver(z, P, y):
-    for i in range(N_STATES):
-        y[i] = z[i]
-    y[IP_L] = oil_pressure(z[IP_L], P)
-    y[IP_U] = oil_pressure(z[IP_U], P)
+    to_solver_at(y, 0, P, z, 0)
 
 
 @njit
-def _residual(z, zold, dt, prescribed, f_m, P, tab, ytmp, f, g):
-    """Backward-Euler residual g(z) in solver coordinates; f receives rhs at z. False if invalid.
+def _residual(ws, oz, dt, prescribed, f_m, P, tab, of, og):
+    """Backward-Euler residual g(z) in solver coordinates, of the iterate ws[oz:oz + 16] from the
+    step start at ws[_W_ZOLD] (ws: _be_solve's workspace); ws[of:of + 16] receives rhs at z,
+    ws[og:og + 16] the residual, ws[_W_YT] the physical state of z. False if invalid.
 
     Oil rows: psi_new - psi_old - dt beta (inflow - V')/V, i.e. dt * p' * beta/beta_eff;
     identical to p_new - p_old - dt p' for the literal model.
     """
-    from_solver(z, P, ytmp)
-    if not volumes_ok(ytmp, P):
+    from_solver_at(ws, oz, P, ws, _W_YT)
+    if not volumes_ok_at(ws[_W_YT + IX_M], ws[_W_YT + IX_S], P):
         return False
-    rhs(ytmp, f_m, P, tab, f)
+    rhs_at(ws, _W_YT, f_m, P, tab, ws, of)
     for i in range(N_STATES):
-        g[i] = z[i] - zold[i] - dt * f[i]
+        ws[og + i] = ws[oz + i] - ws[_W_ZOLD + i] - dt * ws[of + i]
     beta = P[K_BETA]
     for i in (IP_L, IP_U):
-        g[i] = z[i] - zold[i] - dt * f[i] * beta / beta_eff(ytmp[i], P)
+        ws[og + i] = ws[oz + i] - ws[_W_ZOLD + i] - dt * ws[of + i] * beta / beta_eff(ws[_W_YT + i], P)
     if prescribed:
-        g[0] = 0.0
-        g[1] = 0.0
+        ws[og] = 0.0
+        ws[og + 1] = 0.0
     return True
 
 
+@njit(inline="always")
+def _scaled_norm(ws, o):
+    """max |v_i| / scale_i of v = ws[o:o + 16], in the states' natural scales."""
+    m = 0.0
+    for i in range(N_STATES):
+        r = abs(ws[o + i]) / _SCALE_C[i]
+        if r > m:
+            m = r
+    return m
+
+
 @njit
-def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end, ydot, ws):
+def _be_solve(ws, dt, prescribed, f_m, x_end, v_end, tau_end, P, tab):
     """One backward-Euler step from y over dt; solution in z (both physical). Newton works
     in solver coordinates (oil potentials), starting from the predictor y + dt ydot
     (ydot: the predictor rate; zeros for none). Returns Newton iterations (0: a warm start that
@@ -405,7 +435,8 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
     step start, u = the step's rate) becomes dz/du, where x_end = x_step_start + u tau_end:
     implicit function theorem, J dz/du = (tau_end, 1, dy/du[2:]).
 
-    ws: scratch of at least BE_WORK floats (nothing is allocated here), and one input:
+    ws: one array of BE_WORK floats holding y, ydot, z, w and the scratch (the _W_ layout; nothing
+    is allocated here, and numba counts a reference for the one array only), and one input:
     ws[_W_WARM] (the caller sets it) 0.0 = Newton starts at the predictor; 1.0 = a warm start, from
     the iterate already in ws (its zs, solver coordinates) with the factored matrix already in ws
     (jac, piv, arw and the dense flag, as a solve left them), rebuilt only when convergence slows,
@@ -413,40 +444,27 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
     the same to the solver tolerance. (A flag in ws, not an argument: one compiled copy serves both.)
     """
     n = N_STATES
-    f = ws[_W_F:_W_F + n]
-    f2 = ws[_W_F2:_W_F2 + n]
-    g = ws[_W_G:_W_G + n]
-    g2 = ws[_W_G2:_W_G2 + n]
-    zt = ws[_W_ZT:_W_ZT + n]
-    yt = ws[_W_YT:_W_YT + n]
-    zold = ws[_W_ZOLD:_W_ZOLD + n]
-    zs = ws[_W_ZS:_W_ZS + n]
-    dz = ws[_W_DZ:_W_DZ + n]
-    dq = ws[_W_DQ:_W_DQ + 4]
-    piv = ws[_W_PIV:_W_PIV + n]
-    arw = ws[_W_ARW:_W_ARW + ARROW_WORK]
-    jac = ws[_W_JAC:_W_JAC + n * n].reshape((n, n))
     warm = ws[_W_WARM] != 0.0
-    to_solver(y, P, zold)
+    to_solver_at(ws, _W_Y, P, ws, _W_ZOLD)
     if not warm:
         for i in range(n):
-            yt[i] = y[i] + dt * ydot[i]
-        to_solver(yt, P, zs)
+            ws[_W_YT + i] = ws[_W_Y + i] + dt * ws[_W_YDOT + i]
+        to_solver_at(ws, _W_YT, P, ws, _W_ZS)
     if prescribed:
-        zs[0] = x_end
-        zs[1] = v_end
+        ws[_W_ZS] = x_end
+        ws[_W_ZS + 1] = v_end
     if warm:
-        if not _residual(zs, zold, dt, prescribed, f_m, P, tab, yt, f, g):
+        if not _residual(ws, _W_ZS, dt, prescribed, f_m, P, tab, _W_F, _W_G):
             return -1
-    elif not _residual(zs, zold, dt, prescribed, f_m, P, tab, yt, f, g):
+    elif not _residual(ws, _W_ZS, dt, prescribed, f_m, P, tab, _W_F, _W_G):
         for i in range(n):           # predictor left the valid states: start from y
-            zs[i] = zold[i]
+            ws[_W_ZS + i] = ws[_W_ZOLD + i]
         if prescribed:
-            zs[0] = x_end
-            zs[1] = v_end
-        if not _residual(zs, zold, dt, prescribed, f_m, P, tab, yt, f, g):
+            ws[_W_ZS] = x_end
+            ws[_W_ZS + 1] = v_end
+        if not _residual(ws, _W_ZS, dt, prescribed, f_m, P, tab, _W_F, _W_G):
             return -1
-    norm = _scaled_norm(g, scale)
+    norm = _scaled_norm(ws, _W_G)
     # from here on yt = from_solver(zs) (the residual's physical state) at the top of each iteration
     fresh = False          # is jac evaluated at the current iterate?
     have_jac = warm        # a warm start brings its factored matrix
@@ -456,34 +474,34 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
         # the warm start already passes the loop's residual test: accept it, with its
         # sensitivity from the factored matrix it brought (as an accepted iterate's would be)
         if prescribed:
-            w[0] = tau_end
-            w[1] = 1.0
-            _newton_solve(jac, piv, arw, dense, w)
+            ws[_W_W] = tau_end
+            ws[_W_W + 1] = 1.0
+            _newton_solve(ws, _W_W, dense)
         for i in range(n):
-            z[i] = yt[i]
+            ws[_W_Z + i] = ws[_W_YT + i]
         return 0
     for it in range(NEWTON_MAXIT):
         if not have_jac or not fresh_ok:
             # simplified Newton: the matrix is rebuilt only when convergence slows
             if ANALYTIC_JACOBIAN:
-                _jacobian_into(zs, yt, dt, prescribed, P, tab, jac, dq)
+                _jacobian_into(ws, _W_ZS, _W_YT, _W_JAC, _W_DQ, dt, prescribed, P, tab)
                 # prescribed mode: the structured solve, unless a leaf or the hub is singular
-                dense = not (prescribed and _arrow_factor(jac, arw))
+                dense = not (prescribed and _arrow_factor(ws, _W_JAC, _W_ARW))
                 ws[_W_DENSE] = 1.0 if dense else 0.0
-                if dense and not _lu_factor(jac, piv, n):
+                if dense and not _lu_factor(ws, _W_JAC, _W_PIV, n):
                     return -1
             else:
                 dense = True
                 ws[_W_DENSE] = 1.0
-                if not _jacobian(zs, zold, dt, prescribed, f_m, P, tab, scale, g, jac, piv, zt, yt, f2, g2, dz):
+                if not _jacobian(ws, dt, prescribed, f_m, P, tab):
                     return -1
-                from_solver(zs, P, yt)
+                from_solver_at(ws, _W_ZS, P, ws, _W_YT)
             have_jac = True
             fresh = True
         for i in range(n):
-            dz[i] = -g[i]
-        _newton_solve(jac, piv, arw, dense, dz)
-        step = _scaled_norm(dz, scale)
+            ws[_W_DZ + i] = -ws[_W_G + i]
+        _newton_solve(ws, _W_DZ, dense)
+        step = _scaled_norm(ws, _W_DZ)
         if not math.isfinite(step):
             return -1
         # backtracking line search on the scaled residual (contacts and valve
@@ -493,9 +511,9 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
         new_norm = norm
         for ls in range(8):
             for i in range(n):
-                zt[i] = zs[i] + lam * dz[i]
-            if _residual(zt, zold, dt, prescribed, f_m, P, tab, yt, f2, g2):
-                new_norm = _scaled_norm(g2, scale)
+                ws[_W_ZT + i] = ws[_W_ZS + i] + lam * ws[_W_DZ + i]
+            if _residual(ws, _W_ZT, dt, prescribed, f_m, P, tab, _W_F2, _W_G2):
+                new_norm = _scaled_norm(ws, _W_G2)
                 if new_norm <= (1.0 - 1e-4 * lam) * norm or new_norm < NEWTON_TOL or ls == 7:
                     accepted = True
                     break
@@ -504,12 +522,12 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
             if fresh:
                 return -1
             fresh_ok = False      # retry this iterate with a new matrix
-            from_solver(zs, P, yt)
+            from_solver_at(ws, _W_ZS, P, ws, _W_YT)
             continue
         for i in range(n):
-            zs[i] = zt[i]
-            f[i] = f2[i]
-            g[i] = g2[i]
+            ws[_W_ZS + i] = ws[_W_ZT + i]
+            ws[_W_F + i] = ws[_W_F2 + i]
+            ws[_W_G + i] = ws[_W_G2 + i]
         fresh_ok = FULL_NEWTON == 0 and lam == 1.0 and new_norm < 0.3 * norm
         fresh = False
         norm = new_norm
@@ -518,11 +536,11 @@ def _be_solve(y, dt, prescribed, f_m, x_end, v_end, P, tab, scale, z, w, tau_end
                 # J dz/du = -dG/du: the piston rows carry x_end(u), the others the
                 # previous substep's sensitivity (w is kept in solver coordinates);
                 # the last matrix was built one (converged) iterate ago
-                w[0] = tau_end
-                w[1] = 1.0
-                _newton_solve(jac, piv, arw, dense, w)
+                ws[_W_W] = tau_end
+                ws[_W_W + 1] = 1.0
+                _newton_solve(ws, _W_W, dense)
             for i in range(n):
-                z[i] = yt[i]          # = from_solver(zs)
+                ws[_W_Z + i] = ws[_W_YT + i]          # = from_solver(zs)
             return it + 1
     return -1
 
@@ -556,78 +574,85 @@ _ROWS_OF = np.array([
 
 
 @njit
-def _jacobian(zs, zold, dt, prescribed, f_m, P, tab, scale, g, jac, piv, zt, yt, f2, g2, hs):
-    """Finite-difference Jacobian of the residual at zs (residual g there), LU-factored in place;
-    zt, yt, f2, g2, hs: scratch."""
+def _jacobian(ws, dt, prescribed, f_m, P, tab):
+    """Finite-difference Jacobian of the residual at the iterate ws[_W_ZS] (its residual at _W_G),
+    LU-factored in place (the workspace's jac, piv); its zt, yt, f2, g2 and dz: scratch."""
     n = N_STATES
     for i in range(n):
         for k in range(n):
-            jac[i, k] = 0.0
+            ws[_W_JAC + n * i + k] = 0.0
     for grp in range(_N_GROUPS):
         for i in range(n):
-            zt[i] = zs[i]
+            ws[_W_ZT + i] = ws[_W_ZS + i]
         sign = 1.0
         for attempt in range(2):
             for k in range(n):
                 if _GROUP_OF[k] == grp:
-                    hs[k] = sign * 1e-7 * max(abs(zs[k]), scale[k])
-                    zt[k] = zs[k] + hs[k]
-            if _residual(zt, zold, dt, prescribed, f_m, P, tab, yt, f2, g2):
+                    ws[_W_DZ + k] = sign * 1e-7 * max(abs(ws[_W_ZS + k]), _SCALE_C[k])
+                    ws[_W_ZT + k] = ws[_W_ZS + k] + ws[_W_DZ + k]
+            if _residual(ws, _W_ZT, dt, prescribed, f_m, P, tab, _W_F2, _W_G2):
                 break
             if attempt == 1:
                 return False
             sign = -1.0
         for k in range(n):
             if _GROUP_OF[k] == grp:
-                h = hs[k]
-                jac[k, k] = (g2[k] - g[k]) / h
+                h = ws[_W_DZ + k]
+                ws[_W_JAC + n * k + k] = (ws[_W_G2 + k] - ws[_W_G + k]) / h
                 for r in range(6):
                     i = _ROWS_OF[k, r]
                     if i >= 0:
-                        jac[i, k] = (g2[i] - g[i]) / h
+                        ws[_W_JAC + n * i + k] = (ws[_W_G2 + i] - ws[_W_G + i]) / h
     if prescribed:
         for k in range(n):
-            jac[0, k] = 0.0
-            jac[1, k] = 0.0
-        jac[0, 0] = 1.0
-        jac[1, 1] = 1.0
-    return _lu_factor(jac, piv, n)
+            ws[_W_JAC + k] = 0.0
+            ws[_W_JAC + n + k] = 0.0
+        ws[_W_JAC] = 1.0
+        ws[_W_JAC + n + 1] = 1.0
+    return _lu_factor(ws, _W_JAC, _W_PIV, n)
 
 
 @njit
 def jacobian_analytic(zs, dt, prescribed, P, tab, jac):
     """d(residual)/dz at zs (solver coordinates), written out from model.rhs; see
     tests/damper/test_hydraulic_integrators.py for its check against finite differences."""
-    y = np.empty(N_STATES)
-    from_solver(zs, P, y)
-    _jacobian_into(zs, y, dt, prescribed, P, tab, jac, np.empty(4))
+    n = N_STATES
+    ws = np.zeros(BE_WORK)
+    for i in range(n):
+        ws[_W_ZS + i] = zs[i]
+    from_solver_at(ws, _W_ZS, P, ws, _W_YT)
+    _jacobian_into(ws, _W_ZS, _W_YT, _W_JAC, _W_DQ, dt, prescribed, P, tab)
+    for i in range(n):
+        for k in range(n):
+            jac[i, k] = ws[_W_JAC + n * i + k]
 
 
 @njit
-def _jacobian_into(zs, y, dt, prescribed, P, tab, jac, dq_dx):
-    """jacobian_analytic given y = from_solver(zs) (the residual has it) and scratch dq_dx (4)."""
+def _jacobian_into(ws, oz, oy, oj, odq, dt, prescribed, P, tab):
+    """jacobian_analytic of the iterate at ws[oz:oz + 16] into ws[oj:oj + 256] (row major), given
+    y = from_solver(zs) at oy (the residual has it) and 4 floats of scratch at odq."""
     n = N_STATES
     for i in range(n):
         for k in range(n):
-            jac[i, k] = 0.0
-        jac[i, i] = 1.0
+            ws[oj + N_STATES * i + k] = 0.0
+        ws[oj + N_STATES * i + i] = 1.0
     a1, a2, a_s, beta, gam = P[K_A1], P[K_A2], P[K_AS], P[K_BETA], P[K_GAMMA]
-    x_m, v_m, x_s, v_s = y[0], y[1], y[2], y[3]
-    p_b, p_l, p_u, p_t = y[IP_B], y[IP_L], y[IP_U], y[IP_T]
+    x_m, v_m, x_s, v_s = ws[oy + 0], ws[oy + 1], ws[oy + 2], ws[oy + 3]
+    p_b, p_l, p_u, p_t = ws[oy + IP_B], ws[oy + IP_L], ws[oy + IP_U], ws[oy + IP_T]
     e_l = beta_eff(p_l, P) / beta          # dp/dpsi
     e_u = beta_eff(p_u, P) / beta
     if not prescribed:
         mm = P[K_MM]
-        jac[0, 1] = -dt
-        jac[1, 1] = 1.0 + dt * P[K_CM] / mm
-        jac[1, 0] = dt * P[K_KM] / mm
-        jac[1, IP_L] = dt * a1 / mm * e_l
-        jac[1, IP_B] = -dt * a2 / mm
+        ws[oj + N_STATES * 0 + 1] = -dt
+        ws[oj + N_STATES * 1 + 1] = 1.0 + dt * P[K_CM] / mm
+        ws[oj + N_STATES * 1 + 0] = dt * P[K_KM] / mm
+        ws[oj + N_STATES * 1 + IP_L] = dt * a1 / mm * e_l
+        ws[oj + N_STATES * 1 + IP_B] = -dt * a2 / mm
     ms = P[K_MS]
-    jac[2, 3] = -dt
-    jac[3, 3] = 1.0 + dt * P[K_CS] / ms
-    jac[3, IP_U] = -dt * a_s / ms * e_u
-    jac[3, IP_T] = dt * a_s / ms
+    ws[oj + N_STATES * 2 + 3] = -dt
+    ws[oj + N_STATES * 3 + 3] = 1.0 + dt * P[K_CS] / ms
+    ws[oj + N_STATES * 3 + IP_U] = -dt * a_s / ms * e_u
+    ws[oj + N_STATES * 3 + IP_T] = dt * a_s / ms
     w = STOP_WIDTH_M
     for j in range(4):
         b = K_VALVE0 + VALVE_BLOCK * j
@@ -635,8 +660,8 @@ def _jacobian_into(zs, y, dt, prescribed, P, tab, jac, dq_dx):
         if P[b + V_ON] == 0.0:
             continue
         m = P[b + V_MASS]
-        x = y[ix]
-        v = y[ix + 1]
+        x = ws[oy + ix]
+        v = ws[oy + ix + 1]
         kst = P[b + V_KSTOP]
         cst = P[b + V_CSTOP]
         dfdx = -P[b + V_K]
@@ -650,52 +675,52 @@ def _jacobian_into(zs, y, dt, prescribed, P, tab, jac, dq_dx):
         dfdx += -(kst * 0.5 * (1.0 + u / r) + cst * v * 0.5 * w * w / (r * r * r))
         dfdv += -cst * 0.5 * (1.0 + u / r)
         sa = P[b + V_SDP] * P[b + V_AREA]    # s_dp * pressure area
-        jac[ix, ix + 1] = -dt
-        jac[ix + 1, ix] = -dt / m * dfdx
-        jac[ix + 1, ix + 1] = 1.0 - dt / m * dfdv
-        jac[ix + 1, IP_L] = -dt / m * sa * e_l
-        jac[ix + 1, IP_U] = dt / m * sa * e_u
+        ws[oj + N_STATES * ix + ix + 1] = -dt
+        ws[oj + N_STATES * (ix + 1) + ix] = -dt / m * dfdx
+        ws[oj + N_STATES * (ix + 1) + ix + 1] = 1.0 - dt / m * dfdv
+        ws[oj + N_STATES * (ix + 1) + IP_L] = -dt / m * sa * e_l
+        ws[oj + N_STATES * (ix + 1) + IP_U] = dt / m * sa * e_u
     # gas chambers
     d_b = P[K_VB0] + a2 * x_m
-    jac[IP_B, IP_B] = 1.0 + dt * gam * a2 * v_m / d_b
-    jac[IP_B, 1] = dt * gam * p_b * a2 / d_b
-    jac[IP_B, 0] = -dt * gam * p_b * a2 * v_m * a2 / (d_b * d_b)
+    ws[oj + N_STATES * IP_B + IP_B] = 1.0 + dt * gam * a2 * v_m / d_b
+    ws[oj + N_STATES * IP_B + 1] = dt * gam * p_b * a2 / d_b
+    ws[oj + N_STATES * IP_B + 0] = -dt * gam * p_b * a2 * v_m * a2 / (d_b * d_b)
     d_t = P[K_VT0] - a_s * x_s
-    jac[IP_T, IP_T] = 1.0 - dt * gam * a_s * v_s / d_t
-    jac[IP_T, 3] = -dt * gam * p_t * a_s / d_t
-    jac[IP_T, 2] = -dt * gam * p_t * a_s * v_s * a_s / (d_t * d_t)
+    ws[oj + N_STATES * IP_T + IP_T] = 1.0 - dt * gam * a_s * v_s / d_t
+    ws[oj + N_STATES * IP_T + 3] = -dt * gam * p_t * a_s / d_t
+    ws[oj + N_STATES * IP_T + 2] = -dt * gam * p_t * a_s * v_s * a_s / (d_t * d_t)
     # oil chambers (rows in the oil potential)
     cd = P[K_CD]
     dp = p_l - p_u
     for j in range(4):
-        dq_dx[j] = 0.0
+        ws[odq + j] = 0.0
     # (valve indices from loops, as in model.flows: one compiled open_area and open_area_slope)
     if dp > 0.0:
         a_1 = 0.0
         for j in (0, 2):
-            a_1 += open_area(j, y[4 + 2 * j], P, tab)
+            a_1 += open_area(j, ws[oy + 4 + 2 * j], P, tab)
         a_1 += P[K_ABLEED]
         qn = cd * a_1 * phi(dp, P)
         dq_dp = cd * a_1 * phi_slope(dp, P)
         ph = phi(dp, P)
         for j in (0, 2):
-            dq_dx[j] = cd * ph * open_area_slope(j, y[4 + 2 * j], P, tab)
+            ws[odq + j] = cd * ph * open_area_slope(j, ws[oy + 4 + 2 * j], P, tab)
     else:
         a_3 = 0.0
         for j in (1, 3):
-            a_3 += open_area(j, y[4 + 2 * j], P, tab)
+            a_3 += open_area(j, ws[oy + 4 + 2 * j], P, tab)
         a_3 += P[K_ABLEED]
         qn = -cd * a_3 * phi(-dp, P)
         dq_dp = cd * a_3 * phi_slope(-dp, P)
         ph = phi(-dp, P)
         for j in (1, 3):
-            dq_dx[j] = -cd * ph * open_area_slope(j, y[4 + 2 * j], P, tab)
+            ws[odq + j] = -cd * ph * open_area_slope(j, ws[oy + 4 + 2 * j], P, tab)
     # rows g = psi - psi_old - dt beta R / V, R_l = a (a F + A_m1 v_m), R_u = b (-b F - A_s v_s),
     # F = L_l' = -qn / c, a = 1 - psi_l/beta, b = 1 - psi_u/beta, c = the upstream one of a, b
     # (cavitating model, see model.rhs); a = b = c = 1 for the literal model
     cav = P[K_CAV] != 0.0
-    a = 1.0 - zs[IP_L] / beta if cav else 1.0
-    b = 1.0 - zs[IP_U] / beta if cav else 1.0
+    a = 1.0 - ws[oz + IP_L] / beta if cav else 1.0
+    b = 1.0 - ws[oz + IP_U] / beta if cav else 1.0
     da = -1.0 / beta if cav else 0.0            # da/dpsi_l = db/dpsi_u
     c = a if dp > 0.0 else b
     dc_l = da if dp > 0.0 else 0.0
@@ -706,64 +731,60 @@ def _jacobian_into(zs, y, dt, prescribed, P, tab, jac, dq_dx):
     d_l = P[K_VL0] - a1 * x_m
     cl = dt * beta / d_l
     r_l = a * (a * f_ref + a1 * v_m)
-    jac[IP_L, IP_L] = 1.0 - cl * (2.0 * a * da * f_ref + a * a * df_l + da * a1 * v_m)
-    jac[IP_L, IP_U] = -cl * a * a * df_u
-    jac[IP_L, 1] = -cl * a * a1
-    jac[IP_L, 0] = -cl * r_l * a1 / d_l
+    ws[oj + N_STATES * IP_L + IP_L] = 1.0 - cl * (2.0 * a * da * f_ref + a * a * df_l + da * a1 * v_m)
+    ws[oj + N_STATES * IP_L + IP_U] = -cl * a * a * df_u
+    ws[oj + N_STATES * IP_L + 1] = -cl * a * a1
+    ws[oj + N_STATES * IP_L + 0] = -cl * r_l * a1 / d_l
     d_u = P[K_VU0] + a_s * x_s
     cu = dt * beta / d_u
     r_u = b * (-b * f_ref - a_s * v_s)
-    jac[IP_U, IP_U] = 1.0 - cu * (-2.0 * b * da * f_ref - b * b * df_u - da * a_s * v_s)
-    jac[IP_U, IP_L] = cu * b * b * df_l
-    jac[IP_U, 3] = cu * b * a_s
-    jac[IP_U, 2] = cu * r_u * a_s / d_u
+    ws[oj + N_STATES * IP_U + IP_U] = 1.0 - cu * (-2.0 * b * da * f_ref - b * b * df_u - da * a_s * v_s)
+    ws[oj + N_STATES * IP_U + IP_L] = cu * b * b * df_l
+    ws[oj + N_STATES * IP_U + 3] = cu * b * a_s
+    ws[oj + N_STATES * IP_U + 2] = cu * r_u * a_s / d_u
     for j in range(4):
-        jac[IP_L, 4 + 2 * j] = cl * a * a * dq_dx[j] / c
-        jac[IP_U, 4 + 2 * j] = -cu * b * b * dq_dx[j] / c
+        ws[oj + N_STATES * IP_L + 4 + 2 * j] = cl * a * a * ws[odq + j] / c
+        ws[oj + N_STATES * IP_U + 4 + 2 * j] = -cu * b * b * ws[odq + j] / c
     if prescribed:
         for k in range(n):
-            jac[0, k] = 0.0
-            jac[1, k] = 0.0
-        jac[0, 0] = 1.0
-        jac[1, 1] = 1.0
+            ws[oj + N_STATES * 0 + k] = 0.0
+            ws[oj + N_STATES * 1 + k] = 0.0
+        ws[oj + N_STATES * 0 + 0] = 1.0
+        ws[oj + N_STATES * 1 + 1] = 1.0
 
 
 @njit(inline="always")
-def _scaled_norm(v, scale):
-    m = 0.0
-    for i in range(v.shape[0]):
-        r = abs(v[i]) / scale[i]
-        if r > m:
-            m = r
-    return m
-
-
-@njit(inline="always")
-def advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, scale, sens_out, hist, ws):
-    """Advance y in place over dt with the piston moving at v_end, ending at x_end.
-
-    nsub backward-Euler substeps (the piston interpolated linearly from y[0] to
-    x_end); a substep whose Newton fails is halved, up to MAX_HALVINGS times. Returns
-    False if it could not converge. sens_out[0] = d(force at the end)/d(v_end) of the
-    whole step, chained through the substeps. hist (in/out, 32 floats): the last step's mean
-    rate of change of the states, then the one before's; Newton starts each substep from the
-    rate extrapolated from the two (2 hist[:16] - hist[16:], the states' quadratic extrapolation;
-    a quarter of the linear one's error at the ride's median step, so fewer Newton iterations),
-    and this step's mean rate then shifts in. ws: scratch of at least PRESCRIBED_WORK floats.
-    """
-    z = ws[_P_Z:_P_Z + N_STATES]
-    w = ws[_P_W:_P_W + N_STATES]
-    y_start = ws[_P_Y0:_P_Y0 + N_STATES]
-    wt = ws[_P_WT:_P_WT + N_STATES]
-    wbe = ws[_P_BE:_P_REC]
-    rec = ws[_P_REC:_P_REC + len(REC)]
-    rec[REC.done] = 0.0
-    ydot = ws[_P_PR:_P_PR + N_STATES]    # the predictor rate
+def _step_end(buf, src, oy0, ow, dt, P):
+    """A prescribed step's outputs into buf: the predictor's history (advance_prescribed) shifted, the
+    step's mean rate of change from the step start src[oy0:oy0 + 16] in front, and buf[BUF_SENS] =
+    d(force at the end)/du from w = dz/du at src[ow:ow + 16] (solver coordinates: dp_l/du = (beta_eff
+    / beta) dpsi_l/du). src is buf or the prediction's trial."""
     for i in range(N_STATES):
-        w[i] = 0.0
-        y_start[i] = y[i]
-        ydot[i] = 2.0 * hist[i] - hist[N_STATES + i]
-    x0 = y[0]
+        buf[BUF_YDOT + N_STATES + i] = buf[BUF_YDOT + i]
+        buf[BUF_YDOT + i] = (buf[i] - src[oy0 + i]) / dt
+    buf[BUF_SENS] = P[K_A1] * src[ow + IP_L] * beta_eff(buf[IP_L], P) / P[K_BETA] - P[K_A2] * src[ow + IP_B]
+
+
+@njit(inline="always")
+def advance_prescribed(buf, dt, x_end, v_end, nsub, P, tab):
+    """Advance buf's state buf[:16] in place over dt with the piston moving at v_end, ending at x_end.
+
+    nsub backward-Euler substeps (the piston interpolated linearly from buf[0] to x_end); a substep
+    whose Newton fails is halved, up to MAX_HALVINGS times. Returns False if it could not converge.
+    buf[BUF_SENS] = d(force at the end)/d(v_end) of the whole step, chained through the substeps.
+    buf[BUF_YDOT:BUF_WORK] (in/out, 32 floats): the last step's mean rate of change of the states,
+    then the one before's; Newton starts each substep from the rate extrapolated from the two
+    (2 hist[:16] - hist[16:], the states' quadratic extrapolation; a quarter of the linear one's error
+    at the ride's median step, so fewer Newton iterations), and this step's mean rate then shifts in.
+    buf[BUF_WORK:] is the workspace (PRESCRIBED_WORK floats), which ends with the step's record.
+    """
+    be = buf[_B_BE:_B_REC]           # _be_solve's workspace: one view for the whole step
+    buf[_B_REC + REC.done] = 0.0
+    for i in range(N_STATES):
+        buf[_B_W + i] = 0.0
+        buf[_B_Y0 + i] = buf[i]
+        be[_W_YDOT + i] = 2.0 * buf[BUF_YDOT + i] - buf[BUF_YDOT + N_STATES + i]   # the predictor rate
+    x0 = buf[0]
     use_pred = True
     h = dt / nsub
     tau = 0.0
@@ -774,16 +795,17 @@ def advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, scale, sens_out, hist,
         level = 0
         while done < h * (1.0 - 1e-12):
             hh = min(h / (1 << level), h - done)
-            xs = y[0]
+            xs = buf[0]
             xe_sub = xs + (xe - xs) * hh / (h - done)
             for i in range(N_STATES):
-                wt[i] = w[i]
-            wbe[_W_WARM] = 0.0
-            it = _be_solve(y, hh, True, 0.0, xe_sub, v_end, P, tab, scale, z, wt, tau + hh, ydot, wbe)
+                be[_W_Y + i] = buf[i]
+                be[_W_W + i] = buf[_B_W + i]
+            be[_W_WARM] = 0.0
+            it = _be_solve(be, hh, True, 0.0, xe_sub, v_end, tau + hh, P, tab)
             if it < 0 and use_pred:
                 use_pred = False          # retry without the predictor before halving
                 for i in range(N_STATES):
-                    ydot[i] = 0.0
+                    be[_W_YDOT + i] = 0.0
                 continue
             if it < 0:
                 level += 1
@@ -791,57 +813,41 @@ def advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, scale, sens_out, hist,
                     return False
                 continue
             for i in range(N_STATES):
-                y[i] = z[i]
-                w[i] = wt[i]
+                buf[i] = be[_W_Z + i]
+                buf[_B_W + i] = be[_W_W + i]
             done += hh
             tau += hh
             solves += 1
-    _step_end(y, y_start, w, dt, P, sens_out, hist)
-    rec[REC.done] = 1.0
-    rec[REC.dt_s] = dt
-    rec[REC.rate_m_s] = v_end
-    rec[REC.travel_m] = x_end
-    rec[REC.substeps] = nsub
-    rec[REC.one_solve] = 1.0 if solves == 1 else 0.0
+    _step_end(buf, buf, _B_Y0, _B_W, dt, P)
+    buf[_B_REC + REC.done] = 1.0
+    buf[_B_REC + REC.dt_s] = dt
+    buf[_B_REC + REC.rate_m_s] = v_end
+    buf[_B_REC + REC.travel_m] = x_end
+    buf[_B_REC + REC.substeps] = nsub
+    buf[_B_REC + REC.one_solve] = 1.0 if solves == 1 else 0.0
     return True
 
 
 @njit(inline="always")
-def _step_end(y, y_start, w, dt, P, sens_out, hist):
-    """A prescribed step's outputs: the predictor's history (advance_prescribed) shifted, the step's
-    mean rate of change in front, and sens_out[0] = d(force at the end)/du from w = dz/du (solver
-    coordinates: dp_l/du = (beta_eff / beta) dpsi_l/du)."""
+def _warm_step(buf, trial, dt, x_end, v_end, P, tab):
+    """advance_prescribed's step (one substep) of buf over dt, started from the step recorded in trial
+    (as a one-solve advance_prescribed from the same state over the same dt left it; the caller
+    checks): Newton starts at its end state moved along its sensitivity, z_p + (dz/du)_p (v_end -
+    u_p), with its factored matrix (simplified Newton across the two solves; the same convergence
+    test). Uses trial's workspace. False (buf untouched) where this Newton fails: the caller steps
+    cold."""
+    be = trial[_B_BE:_B_REC]
+    du = v_end - trial[_B_REC + REC.rate_m_s]
     for i in range(N_STATES):
-        hist[N_STATES + i] = hist[i]
-        hist[i] = (y[i] - y_start[i]) / dt
-    sens_out[0] = P[K_A1] * w[IP_L] * beta_eff(y[IP_L], P) / P[K_BETA] - P[K_A2] * w[IP_B]
-
-
-@njit(inline="always")
-def _warm_step(y, dt, x_end, v_end, P, tab, scale, sens_out, hist, wp):
-    """advance_prescribed's step (one substep) from y over dt, started from the step recorded in the
-    workspace wp (PRESCRIBED_WORK floats, as a one-solve advance_prescribed from the same y over the
-    same dt left it; the caller checks): Newton starts at its end state moved along its sensitivity,
-    z_p + (dz/du)_p (v_end - u_p), with its factored matrix (simplified Newton across the two solves;
-    the same convergence test). Uses wp as its workspace. False (y, hist, sens_out untouched) where
-    this Newton fails: the caller steps cold."""
-    rec = wp[_P_REC:_P_REC + len(REC)]
-    y_start = wp[_P_Y0:_P_Y0 + N_STATES]
-    z = wp[_P_Z:_P_Z + N_STATES]
-    w = wp[_P_W:_P_W + N_STATES]
-    wt = wp[_P_WT:_P_WT + N_STATES]
-    wbe = wp[_P_BE:_P_REC]
-    zs = wbe[_W_ZS:_W_ZS + N_STATES]     # the recorded step's last iterate (solver coordinates)
-    du = v_end - rec[REC.rate_m_s]
-    for i in range(N_STATES):
-        zs[i] += w[i] * du
-        wt[i] = 0.0
-    wbe[_W_WARM] = 1.0
-    if _be_solve(y, dt, True, 0.0, x_end, v_end, P, tab, scale, z, wt, dt, hist, wbe) < 0:
+        be[_W_ZS + i] += trial[_B_W + i] * du     # the recorded step's last iterate, moved
+        be[_W_W + i] = 0.0
+        be[_W_Y + i] = buf[i]
+    be[_W_WARM] = 1.0
+    if _be_solve(be, dt, True, 0.0, x_end, v_end, dt, P, tab) < 0:
         return False
     for i in range(N_STATES):
-        y[i] = z[i]
-    _step_end(y, y_start, wt, dt, P, sens_out, hist)
+        buf[i] = be[_W_Z + i]
+    _step_end(buf, trial, _B_Y0, _B_BE + _W_W, dt, P)
     return True
 
 
@@ -862,10 +868,7 @@ def advance_buffer(buf, dt, x_end, v_end, nsub, P, tab):
     is mostly argument unboxing), and no allocation."""
     if buf.shape[0] < BUF_SIZE:
         raise ValueError("advance_buffer: buf must hold integrate.BUF_SIZE floats")
-    y = buf[:N_STATES]
-    sens = buf[BUF_SENS:BUF_SENS + 1]
-    ok = advance_prescribed(y, dt, x_end, v_end, nsub, P, tab, _SCALE_C, sens, buf[BUF_YDOT:BUF_YDOT + 2 * N_STATES],
-                            buf[BUF_WORK:])
+    ok = advance_prescribed(buf, dt, x_end, v_end, nsub, P, tab)
     _buffer_outputs(buf, P)
     return ok
 
@@ -895,37 +898,33 @@ def advance_from_prediction(buf, trial, dt, x_end, v_end, nsub, P, tab):
     either way."""
     if buf.shape[0] < BUF_SIZE or trial.shape[0] < BUF_SIZE:
         raise ValueError("advance_from_prediction: buf and trial must hold integrate.BUF_SIZE floats")
-    wp = trial[BUF_WORK:]
-    rec = wp[_P_REC:_P_REC + len(REC)]
-    usable = rec[REC.done] != 0.0 and rec[REC.dt_s] == dt and rec[REC.substeps] == nsub
-    rec[REC.done] = 0.0
+    usable = (trial[_B_REC + REC.done] != 0.0 and trial[_B_REC + REC.dt_s] == dt
+              and trial[_B_REC + REC.substeps] == nsub)
+    trial[_B_REC + REC.done] = 0.0
     if usable:
-        y_start = wp[_P_Y0:_P_Y0 + N_STATES]
         for i in range(N_STATES):
-            if y_start[i] != buf[i]:
+            if trial[_B_Y0 + i] != buf[i]:
                 usable = False
-    if usable and rec[REC.travel_m] == x_end and rec[REC.rate_m_s] == v_end:
+    if usable and trial[_B_REC + REC.travel_m] == x_end and trial[_B_REC + REC.rate_m_s] == v_end:
         for i in range(BUF_WORK):       # the predicted step is this step
             buf[i] = trial[i]
         return True
-    if usable and rec[REC.one_solve] != 0.0 and _warm_step(buf[:N_STATES], dt, x_end, v_end, P, tab, _SCALE_C,
-                                                           buf[BUF_SENS:BUF_SENS + 1],
-                                                           buf[BUF_YDOT:BUF_YDOT + 2 * N_STATES], wp):
+    if usable and trial[_B_REC + REC.one_solve] != 0.0 and _warm_step(buf, trial, dt, x_end, v_end, P, tab):
         _buffer_outputs(buf, P)
         return True
     return advance_buffer(buf, dt, x_end, v_end, nsub, P, tab)
 
 
 @njit
-def run_force_sine(y, t0, t_eval, nsub, f0, omega, phase, P, tab, scale, out):
-    """Force mode over the output grid t_eval (F = f0 sin(omega t + phase)); rows into out.
+def run_force_sine(y, t0, t_eval, nsub, f0, omega, phase, P, tab, out):
+    """Force mode over the output grid t_eval (F = f0 sin(omega t + phase)); rows into out, y (in/out)
+    the state.
 
     Returns the index of the first output row it could not reach (len(t_eval) if all).
     """
-    z = np.empty(N_STATES)
-    w = np.zeros(N_STATES)
-    ydot = np.zeros(N_STATES)
-    ws = np.empty(BE_WORK)
+    ws = np.zeros(BE_WORK)      # y, its predictor rate ydot, the solve's z and scratch (_be_solve)
+    for i in range(N_STATES):
+        ws[_W_Y + i] = y[i]
     t = t0
     for k in range(t_eval.shape[0]):
         t_target = t_eval[k]
@@ -940,26 +939,30 @@ def run_force_sine(y, t0, t_eval, nsub, f0, omega, phase, P, tab, scale, out):
                     te = t + done + hh
                     f_m = f0 * math.sin(omega * te + phase)
                     ws[_W_WARM] = 0.0
-                    it = _be_solve(y, hh, False, f_m, 0.0, 0.0, P, tab, scale, z, w, 0.0, ydot, ws)
+                    it = _be_solve(ws, hh, False, f_m, 0.0, 0.0, 0.0, P, tab)
                     if it < 0 and use_pred:
                         use_pred = False
                         for i in range(N_STATES):
-                            ydot[i] = 0.0
+                            ws[_W_YDOT + i] = 0.0
                         continue
                     if it < 0:
                         level += 1
                         if level > MAX_HALVINGS:
+                            for i in range(N_STATES):
+                                y[i] = ws[_W_Y + i]
                             return k
                         continue
                     for i in range(N_STATES):
-                        ydot[i] = (z[i] - y[i]) / hh
-                        y[i] = z[i]
+                        ws[_W_YDOT + i] = (ws[_W_Z + i] - ws[_W_Y + i]) / hh
+                        ws[_W_Y + i] = ws[_W_Z + i]
                     use_pred = True
                     done += hh
                 t += h
             t = t_target
         for i in range(N_STATES):
-            out[k, i] = y[i]
+            out[k, i] = ws[_W_Y + i]
+    for i in range(N_STATES):
+        y[i] = ws[_W_Y + i]
     return t_eval.shape[0]
 
 
@@ -990,7 +993,7 @@ class FastIntegrator:
         y = np.array(y0, dtype=float)
         out = np.empty((len(t_eval), N_STATES))
         reached = run_force_sine(y, float(t_eval[0]), np.asarray(t_eval, float), self.substeps,
-                                 force.amplitude_n, force.omega_rad_s, force.phase_rad, P, tab, _SCALE, out)
+                                 force.amplitude_n, force.omega_rad_s, force.phase_rad, P, tab, out)
         if reached < len(t_eval):
             raise SimulationDiverged(float(t_eval[reached]), "implicit step did not converge "
                                      "(a chamber emptied or the piston left its stroke)")

@@ -190,34 +190,41 @@ def oil_pressure(psi, P):
 
 
 @njit(inline="always")
-def flows(y, P, tab):
-    """(Q1, Q3, A1, A3): flow lower->upper and upper->lower, and the open areas carrying them."""
+def flows_at(y, o, P, tab):
+    """(Q1, Q3, A1, A3) of the state y[o:o + 16]: flow lower->upper and upper->lower, and the open
+    areas carrying them. (Offset forms like this one let the integrator keep every vector in one
+    workspace array: numba counts a reference for each array a compiled call is handed.)"""
     # A1 = area(cn) + area(cb) + bleed, A3 = area(rn) + area(rb) + bleed, summed in that order; the
     # valve index comes from a loop, so numba compiles open_area once (a literal index would compile
     # it once per value)
     a1 = 0.0
     for j in (0, 2):
-        a1 += open_area(j, y[4 + 2 * j], P, tab)
+        a1 += open_area(j, y[o + 4 + 2 * j], P, tab)
     a1 += P[K_ABLEED]
     a3 = 0.0
     for j in (1, 3):
-        a3 += open_area(j, y[4 + 2 * j], P, tab)
+        a3 += open_area(j, y[o + 4 + 2 * j], P, tab)
     a3 += P[K_ABLEED]
-    dp = y[IP_L] - y[IP_U]
+    dp = y[o + IP_L] - y[o + IP_U]
     cd = P[K_CD]
     if dp > 0.0:
         return cd * a1 * phi(dp, P), 0.0, a1, a3
     return 0.0, cd * a3 * phi(-dp, P), a1, a3
 
 
+@njit(inline="always")
+def flows(y, P, tab):
+    """(Q1, Q3, A1, A3): flow lower->upper and upper->lower, and the open areas carrying them."""
+    return flows_at(y, 0, P, tab)
+
+
 @njit
-def valve_force(j, y, P):
-    """Net force on valve j except inertia (pressure, gravity, spring, damping, stops)."""
+def valve_force(j, x, v, dp, P):
+    """Net force on valve j at displacement x, velocity v, dp = p_l - p_u, except inertia
+    (pressure, gravity, spring, damping, stops)."""
     b = K_VALVE0 + VALVE_BLOCK * j
-    x = y[4 + 2 * j]
-    v = y[5 + 2 * j]
     m = P[b + V_MASS]
-    f = (P[b + V_SDP] * (y[IP_L] - y[IP_U]) * P[b + V_AREA] + P[b + V_SG] * m * P[K_G]
+    f = (P[b + V_SDP] * dp * P[b + V_AREA] + P[b + V_SG] * m * P[K_G]
          - P[b + V_PRE] - P[b + V_K] * x - P[b + V_C] * v)
     kst = P[b + V_KSTOP]
     cst = P[b + V_CSTOP]
@@ -234,39 +241,39 @@ def valve_force(j, y, P):
 
 
 @njit(inline="always")
-def rhs(y, f_m, P, tab, out):
-    """dy/dt for driving force f_m on the piston (positive compressing). Pure; writes `out`."""
+def rhs_at(y, oy, f_m, P, tab, out, oo):
+    """rhs of the state y[oy:oy + 16], written into out[oo:oo + 16] (y and out may be one array)."""
     a1 = P[K_A1]
     a2 = P[K_A2]
     a_s = P[K_AS]
     g = P[K_G]
-    x_m = y[IX_M]
-    v_m = y[IV_M]
-    x_s = y[IX_S]
-    v_s = y[IV_S]
-    p_b = y[IP_B]
-    p_l = y[IP_L]
-    p_u = y[IP_U]
-    p_t = y[IP_T]
-    out[0] = v_m
-    out[1] = (f_m - p_l * a1 + p_b * a2 + P[K_PA] * P[K_A3] - P[K_MM] * g
-              - P[K_CM] * v_m - P[K_KM] * x_m) / P[K_MM]
-    out[2] = v_s
-    out[3] = ((p_u - p_t) * a_s - P[K_MS] * g - P[K_CS] * v_s) / P[K_MS]
+    x_m = y[oy + IX_M]
+    v_m = y[oy + IV_M]
+    x_s = y[oy + IX_S]
+    v_s = y[oy + IV_S]
+    p_b = y[oy + IP_B]
+    p_l = y[oy + IP_L]
+    p_u = y[oy + IP_U]
+    p_t = y[oy + IP_T]
+    out[oo + 0] = v_m
+    out[oo + 1] = (f_m - p_l * a1 + p_b * a2 + P[K_PA] * P[K_A3] - P[K_MM] * g
+                   - P[K_CM] * v_m - P[K_KM] * x_m) / P[K_MM]
+    out[oo + 2] = v_s
+    out[oo + 3] = ((p_u - p_t) * a_s - P[K_MS] * g - P[K_CS] * v_s) / P[K_MS]
     for j in range(4):
         b = K_VALVE0 + VALVE_BLOCK * j
         if P[b + V_ON] == 0.0:
-            out[4 + 2 * j] = 0.0
-            out[5 + 2 * j] = 0.0
+            out[oo + 4 + 2 * j] = 0.0
+            out[oo + 5 + 2 * j] = 0.0
         else:
-            out[4 + 2 * j] = y[5 + 2 * j]
-            out[5 + 2 * j] = valve_force(j, y, P) / P[b + V_MASS]
-    q1, q3, _, _ = flows(y, P, tab)
+            out[oo + 4 + 2 * j] = y[oy + 5 + 2 * j]
+            out[oo + 5 + 2 * j] = valve_force(j, y[oy + 4 + 2 * j], y[oy + 5 + 2 * j], p_l - p_u, P) / P[b + V_MASS]
+    q1, q3, _, _ = flows_at(y, oy, P, tab)
     gam = P[K_GAMMA]
-    out[IP_B] = -gam * p_b * a2 * v_m / (P[K_VB0] + a2 * x_m)
+    out[oo + IP_B] = -gam * p_b * a2 * v_m / (P[K_VB0] + a2 * x_m)
     if P[K_CAV] == 0.0:      # paper III.G as printed
-        out[IP_L] = P[K_BETA] * (a1 * v_m - q1 + q3) / (P[K_VL0] - a1 * x_m)
-        out[IP_U] = P[K_BETA] * (-a_s * v_s + q1 - q3) / (P[K_VU0] + a_s * x_s)
+        out[oo + IP_L] = P[K_BETA] * (a1 * v_m - q1 + q3) / (P[K_VL0] - a1 * x_m)
+        out[oo + IP_U] = P[K_BETA] * (-a_s * v_s + q1 - q3) / (P[K_VU0] + a_s * x_s)
     else:
         # liquid-volume-conserving form. A chamber holds liquid of reference volume L and
         # vapour; with e = psi/beta its volume is V = L (1 - e) (e = p/beta: liquid strain;
@@ -276,9 +283,15 @@ def rhs(y, f_m, P, tab, out):
         el = 1.0 - oil_potential(p_l, P) / P[K_BETA]
         eu = 1.0 - oil_potential(p_u, P) / P[K_BETA]
         dl_ref = q3 / eu - q1 / el          # L_l'; L_u' = -L_l'
-        out[IP_L] = beta_eff(p_l, P) * el * (el * dl_ref + a1 * v_m) / (P[K_VL0] - a1 * x_m)
-        out[IP_U] = beta_eff(p_u, P) * eu * (-eu * dl_ref - a_s * v_s) / (P[K_VU0] + a_s * x_s)
-    out[IP_T] = gam * p_t * a_s * v_s / (P[K_VT0] - a_s * x_s)
+        out[oo + IP_L] = beta_eff(p_l, P) * el * (el * dl_ref + a1 * v_m) / (P[K_VL0] - a1 * x_m)
+        out[oo + IP_U] = beta_eff(p_u, P) * eu * (-eu * dl_ref - a_s * v_s) / (P[K_VU0] + a_s * x_s)
+    out[oo + IP_T] = gam * p_t * a_s * v_s / (P[K_VT0] - a_s * x_s)
+
+
+@njit(inline="always")
+def rhs(y, f_m, P, tab, out):
+    """dy/dt for driving force f_m on the piston (positive compressing). Pure; writes `out`."""
+    rhs_at(y, 0, f_m, P, tab, out, 0)
 
 
 @njit
@@ -287,11 +300,17 @@ def damper_force(y, P):
     return y[IP_L] * P[K_A1] - y[IP_B] * P[K_A2] - P[K_PA] * P[K_A3]
 
 
+@njit(inline="always")
+def volumes_ok_at(x_m, x_s, P):
+    """True while every chamber keeps a positive volume at piston travel x_m and film travel x_s."""
+    return (P[K_VB0] + P[K_A2] * x_m > 0.0 and P[K_VL0] - P[K_A1] * x_m > 0.0
+            and P[K_VU0] + P[K_AS] * x_s > 0.0 and P[K_VT0] - P[K_AS] * x_s > 0.0)
+
+
 @njit
 def volumes_ok(y, P):
     """True while every chamber keeps a positive volume."""
-    return (P[K_VB0] + P[K_A2] * y[IX_M] > 0.0 and P[K_VL0] - P[K_A1] * y[IX_M] > 0.0
-            and P[K_VU0] + P[K_AS] * y[IX_S] > 0.0 and P[K_VT0] - P[K_AS] * y[IX_S] > 0.0)
+    return volumes_ok_at(y[IX_M], y[IX_S], P)
 
 
 def rhs_py(params_packed: tuple[np.ndarray, np.ndarray], y: np.ndarray, f_m: float) -> np.ndarray:
