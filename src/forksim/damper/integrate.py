@@ -24,10 +24,16 @@ natural scales (`model.STATE_SCALE`). It runs in one of two modes:
 
 The bike's per-step chain (`advance_buffer` -> `advance_prescribed` -> `_be_solve` ->
 residual, matrix, solves) allocates nothing: its scratch is the tail of the damper's
-buffer (`BUF_SIZE`). numba counts references to every array argument of every compiled call
-that is not inlined (an atomic increment and decrement each); the small helpers of the
-Newton loop are therefore inlined (`inline="always"`), and the step's cost is measured in
-benchmarks/bench_damper.py (docs/damper.md).
+buffer (`BUF_SIZE`). numba counts references to every array a compiled call is handed and to
+every slice or view it makes (an atomic increment and decrement each, which its pruning pass
+leaves in functions with this many branches), so the chain's helpers take ONE workspace array
+and integer offsets into it (the `_W_` layout of `_be_solve`'s, the `_B_` offsets of a buffer),
+plus the packed parameters, never slices of it; the small helpers of the Newton loop are
+inlined (`inline="always"`). Its functions use numba's "numpy" error model (IEEE division:
+no zero-divisor test and exit before every division, ~8 % of the step; the damper's
+parameters are validated positive where they divide, so no result changes, and a division by
+zero would give inf or nan, which the Newton loop's finiteness test refuses). The step's cost
+is measured in benchmarks/bench_damper.py and bench_fork.py (docs/damper.md).
 
 The fork coupling takes each step twice: predicted at an extrapolated rate on a copy of the
 buffer (`predict_buffer`), then for real from the same state (`advance_from_prediction`), whose
@@ -112,7 +118,7 @@ _B_W, _B_Y0, _B_BE, _B_REC = (BUF_WORK + o for o in (_P_W, _P_Y0, _P_BE, _P_REC)
 BUF_RECORD = _B_REC
 
 
-@njit
+@njit(error_model="numpy")
 def _lu_factor(ws, oj, op, n):
     """In-place LU with partial pivoting of the n x n matrix ws[oj:oj + n n] (row major), its pivots
     into ws[op:op + n] (as floats); returns False if singular."""
@@ -141,7 +147,7 @@ def _lu_factor(ws, oj, op, n):
     return True
 
 
-@njit
+@njit(error_model="numpy")
 def _lu_solve(ws, oj, op, ob, n):
     """ws[ob:ob + n] <- the solve with _lu_factor's factor at oj, op."""
     for k in range(n):
@@ -189,7 +195,7 @@ def _arrow_pattern() -> np.ndarray:
 ARROW_PATTERN = _arrow_pattern()
 
 
-@njit
+@njit(error_model="numpy")
 def _arrow_factor(ws, oj, oa):
     """Factor the prescribed-mode Newton matrix at ws[oj:oj + 256] (row major; ARROW_PATTERN, not
     modified) into ws[oa:oa + ARROW_WORK]: the leaves' inverses, their couplings to the hub, and the hub's 2x2 Schur
@@ -305,7 +311,7 @@ def _arrow_factor(ws, oj, oa):
     return True
 
 
-@njit
+@njit(error_model="numpy")
 def _arrow_solve(ws, oj, oa, ob):
     """Solve J x = b in place, b at ws[ob:ob + 16], with _arrow_factor's factor at oa of the
     unfactored matrix J at oj."""
@@ -389,7 +395,7 @@ def to_solver(y, P, z):
     to_solver_at(y, 0, P, z, 0)
 
 
-@njit
+@njit(error_model="numpy")
 def _residual(ws, oz, dt, prescribed, f_m, P, tab, of, og):
     """Backward-Euler residual g(z) in solver coordinates, of the iterate ws[oz:oz + 16] from the
     step start at ws[_W_ZOLD] (ws: _be_solve's workspace); ws[of:of + 16] receives rhs at z,
@@ -424,7 +430,7 @@ def _scaled_norm(ws, o):
     return m
 
 
-@njit
+@njit(error_model="numpy")
 def _be_solve(ws, dt, prescribed, f_m, x_end, v_end, tau_end, P, tab):
     """One backward-Euler step from y over dt; solution in z (both physical). Newton works
     in solver coordinates (oil potentials), starting from the predictor y + dt ydot
@@ -573,7 +579,7 @@ _ROWS_OF = np.array([
 ], dtype=np.int64)
 
 
-@njit
+@njit(error_model="numpy")
 def _jacobian(ws, dt, prescribed, f_m, P, tab):
     """Finite-difference Jacobian of the residual at the iterate ws[_W_ZS] (its residual at _W_G),
     LU-factored in place (the workspace's jac, piv); its zt, yt, f2, g2 and dz: scratch."""
@@ -612,7 +618,7 @@ def _jacobian(ws, dt, prescribed, f_m, P, tab):
     return _lu_factor(ws, _W_JAC, _W_PIV, n)
 
 
-@njit
+@njit(error_model="numpy")
 def jacobian_analytic(zs, dt, prescribed, P, tab, jac):
     """d(residual)/dz at zs (solver coordinates), written out from model.rhs; see
     tests/damper/test_hydraulic_integrators.py for its check against finite differences."""
@@ -627,7 +633,7 @@ def jacobian_analytic(zs, dt, prescribed, P, tab, jac):
             jac[i, k] = ws[_W_JAC + n * i + k]
 
 
-@njit
+@njit(error_model="numpy")
 def _jacobian_into(ws, oz, oy, oj, odq, dt, prescribed, P, tab):
     """jacobian_analytic of the iterate at ws[oz:oz + 16] into ws[oj:oj + 256] (row major), given
     y = from_solver(zs) at oy (the residual has it) and 4 floats of scratch at odq."""
@@ -858,7 +864,7 @@ def _buffer_outputs(buf, P):
     buf[BUF_SENS] = max(0.0, buf[BUF_SENS])
 
 
-@njit
+@njit(error_model="numpy")
 def advance_buffer(buf, dt, x_end, v_end, nsub, P, tab):
     """advance_prescribed on buf[:16], then buf[16] = force, buf[17] = max(0, d force / d rate);
     buf[18:50] carries the predictor's history between steps (advance_prescribed),
@@ -873,7 +879,7 @@ def advance_buffer(buf, dt, x_end, v_end, nsub, P, tab):
     return ok
 
 
-@njit
+@njit(error_model="numpy")
 def predict_buffer(buf, trial, dt, x_end, v_end, nsub, P, tab):
     """The step advance_buffer(buf, ...) would take, taken on trial (buf is left as it was): buf's
     states, force, sensitivity and predictor history copied into trial, then advance_buffer on it. Its
@@ -885,7 +891,7 @@ def predict_buffer(buf, trial, dt, x_end, v_end, nsub, P, tab):
     return advance_buffer(trial, dt, x_end, v_end, nsub, P, tab)
 
 
-@njit
+@njit(error_model="numpy")
 def advance_from_prediction(buf, trial, dt, x_end, v_end, nsub, P, tab):
     """advance_buffer(buf, dt, x_end, v_end, nsub, P, tab), warm-started from the step
     predict_buffer(buf, trial, ...) took last from buf's present state over the same dt at a rate
@@ -915,7 +921,7 @@ def advance_from_prediction(buf, trial, dt, x_end, v_end, nsub, P, tab):
     return advance_buffer(buf, dt, x_end, v_end, nsub, P, tab)
 
 
-@njit
+@njit(error_model="numpy")
 def run_force_sine(y, t0, t_eval, nsub, f0, omega, phase, P, tab, out):
     """Force mode over the output grid t_eval (F = f0 sin(omega t + phase)); rows into out, y (in/out)
     the state.
@@ -1000,7 +1006,7 @@ class FastIntegrator:
         return out
 
 
-@njit
+@njit(error_model="numpy")
 def _jac_fd(y, f_m, P, tab, scale, jac):
     n = N_STATES
     f = np.empty(n)

@@ -23,7 +23,11 @@ completion the paper leaves out:
   changes exactly by the flows (see rhs), so vapour refills with the oil that flows in.
 
 The parameters are packed into a flat float64 vector `P` and a valve table array
-(`pack`), so the compiled functions stay pure: rhs(y, f_m, P, tab, out).
+(`pack`), so the compiled functions stay pure: rhs(y, f_m, P, tab, out). The `_at` forms
+(rhs_at, flows_at, volumes_ok_at) read a state at an offset of a larger array, so the
+integrator keeps its vectors in one workspace (forksim.damper.integrate); the compiled
+functions use numba's "numpy" error model as the integrator's do (IEEE division: the
+parameters are validated positive where they divide).
 """
 
 from __future__ import annotations
@@ -92,7 +96,7 @@ def pack(params: DamperParams, *, cavitation: bool = True, qr_valves: bool = Tru
     return P, tab
 
 
-@njit
+@njit(error_model="numpy")
 def open_area(j, x, P, tab):
     """Open area of valve j at displacement x (piecewise linear, 0 below the first point)."""
     b = K_VALVE0 + VALVE_BLOCK * j
@@ -109,7 +113,7 @@ def open_area(j, x, P, tab):
     return tab[j, 1, n - 1]
 
 
-@njit
+@njit(error_model="numpy")
 def open_area_slope(j, x, P, tab):
     """d(open area)/dx of valve j at x (right-hand slope at breakpoints)."""
     b = K_VALVE0 + VALVE_BLOCK * j
@@ -124,7 +128,7 @@ def open_area_slope(j, x, P, tab):
     return 0.0
 
 
-@njit
+@njit(error_model="numpy")
 def phi_slope(dp, P):
     """d phi / d dp (dp >= 0): sqrt(2/rho) (dp^2/2 + lam^2) (dp^2 + lam^2)^(-5/4)."""
     lam = P[K_DPLAM]
@@ -132,14 +136,14 @@ def phi_slope(dp, P):
     return math.sqrt(2.0 / P[K_RHO]) * (0.5 * dp * dp + lam * lam) / (q * math.sqrt(math.sqrt(q)))
 
 
-@njit
+@njit(error_model="numpy")
 def phi(dp, P):
     """Regularised orifice law sqrt(2 dp / rho) with a laminar core (dp >= 0)."""
     lam = P[K_DPLAM]
     return math.sqrt(2.0 / P[K_RHO]) * dp / math.sqrt(math.sqrt(dp * dp + lam * lam))
 
 
-@njit
+@njit(error_model="numpy")
 def beta_eff(p, P):
     """Bulk modulus of the oil at pressure p: constant (literal) or softening near vapour.
 
@@ -158,7 +162,7 @@ def beta_eff(p, P):
     return beta * u * u / (u * u + k * k)
 
 
-@njit
+@njit(error_model="numpy")
 def oil_potential(p, P):
     """psi = beta * integral dp / beta_eff (pressure units): the oil's strain times beta.
 
@@ -175,7 +179,7 @@ def oil_potential(p, P):
     return u - k * k / u
 
 
-@njit
+@njit(error_model="numpy")
 def oil_pressure(psi, P):
     """Inverse of oil_potential: u^2 - psi u - knee^2 = 0, u > 0, without cancellation."""
     if P[K_CAV] == 0.0:
@@ -218,7 +222,7 @@ def flows(y, P, tab):
     return flows_at(y, 0, P, tab)
 
 
-@njit
+@njit(error_model="numpy")
 def valve_force(j, x, v, dp, P):
     """Net force on valve j at displacement x, velocity v, dp = p_l - p_u, except inertia
     (pressure, gravity, spring, damping, stops)."""
@@ -294,7 +298,7 @@ def rhs(y, f_m, P, tab, out):
     rhs_at(y, 0, f_m, P, tab, out, 0)
 
 
-@njit
+@njit(error_model="numpy")
 def damper_force(y, P):
     """Force on the fork, positive resisting compression: p_l A_m1 - p_b A_m2 - p_a A_m3."""
     return y[IP_L] * P[K_A1] - y[IP_B] * P[K_A2] - P[K_PA] * P[K_A3]
@@ -307,7 +311,7 @@ def volumes_ok_at(x_m, x_s, P):
             and P[K_VU0] + P[K_AS] * x_s > 0.0 and P[K_VT0] - P[K_AS] * x_s > 0.0)
 
 
-@njit
+@njit(error_model="numpy")
 def volumes_ok(y, P):
     """True while every chamber keeps a positive volume."""
     return volumes_ok_at(y[IX_M], y[IX_S], P)
