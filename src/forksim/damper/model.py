@@ -49,7 +49,7 @@ IP_B, IP_L, IP_U, IP_T = 12, 13, 14, 15
 # packed parameter vector layout
 K_MM, K_A1, K_A2, K_A3, K_CM, K_KM, K_MS, K_AS, K_CS = range(9)
 K_VB0, K_VL0, K_VU0, K_VT0, K_PA, K_BETA, K_GAMMA, K_CD, K_RHO = range(9, 18)
-K_DPLAM, K_PVAP, K_KNEE, K_ABLEED, K_G, K_CAV = range(18, 24)
+K_DPLAM, K_PVAP, K_KNEE, K_ABLEED, K_G, K_CAV, K_ORIFICE = range(18, 25)
 K_VALVE0 = 30
 VALVE_BLOCK = 12
 V_MASS, V_K, V_C, V_PRE, V_STROKE, V_AREA, V_SDP, V_SG, V_NPTS, V_KSTOP, V_CSTOP, V_ON = range(12)
@@ -79,6 +79,8 @@ def pack(params: DamperParams, *, cavitation: bool = True, qr_valves: bool = Tru
     P[K_DPLAM], P[K_PVAP], P[K_KNEE], P[K_ABLEED], P[K_G] = (p.laminar_dp_pa, p.vapour_pressure_pa,
                                                              p.cavitation_knee_pa, p.bleed_area_m2, p.gravity_m_s2)
     P[K_CAV] = 1.0 if cavitation else 0.0
+    # phi's constant sqrt(2 / rho), computed once (the same correctly rounded value compiled code gets)
+    P[K_ORIFICE] = math.sqrt(2.0 / p.oil_density_kg_m3)
     tab = np.zeros((4, 2, MAX_TABLE_POINTS))
     w = p.stop_frequency_rad_s
     for j, name in enumerate(VALVE_NAMES):
@@ -133,14 +135,14 @@ def phi_slope(dp, P):
     """d phi / d dp (dp >= 0): sqrt(2/rho) (dp^2/2 + lam^2) (dp^2 + lam^2)^(-5/4)."""
     lam = P[K_DPLAM]
     q = dp * dp + lam * lam
-    return math.sqrt(2.0 / P[K_RHO]) * (0.5 * dp * dp + lam * lam) / (q * math.sqrt(math.sqrt(q)))
+    return P[K_ORIFICE] * (0.5 * dp * dp + lam * lam) / (q * math.sqrt(math.sqrt(q)))
 
 
 @njit(error_model="numpy")
 def phi(dp, P):
     """Regularised orifice law sqrt(2 dp / rho) with a laminar core (dp >= 0)."""
     lam = P[K_DPLAM]
-    return math.sqrt(2.0 / P[K_RHO]) * dp / math.sqrt(math.sqrt(dp * dp + lam * lam))
+    return P[K_ORIFICE] * dp / math.sqrt(math.sqrt(dp * dp + lam * lam))
 
 
 @njit(error_model="numpy")
