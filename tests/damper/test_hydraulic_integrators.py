@@ -50,9 +50,9 @@ def _residual(I, z, zold, dt, prescribed, f_m, P, tab):
     """(ok, g): the residual of the iterate z from zold, through _be_solve's workspace layout."""
     ws = np.zeros(I.BE_WORK)
     ws[I._W_ZOLD:I._W_ZOLD + 16] = zold
-    ws[I._W_ZS:I._W_ZS + 16] = z
-    ok = I._residual(ws, I._W_ZS, dt, prescribed, f_m, P, tab, I._W_F, I._W_G)
-    return ok, ws[I._W_G:I._W_G + 16].copy()
+    ws[I._W_ZT:I._W_ZT + 16] = z
+    ok = I._residual(ws, dt, prescribed, f_m, P, tab)
+    return ok, ws[I._W_G2:I._W_G2 + 16].copy()
 
 
 def _arrow_factor(I, jac):

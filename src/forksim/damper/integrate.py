@@ -87,12 +87,12 @@ BUF_WORK = 3 * N_STATES + 2
 _A_SH = 48
 _A_HUB = _A_SH + 21
 ARROW_WORK = _A_HUB + 5
-# _be_solve's workspace (one array, so numba counts one reference for it): 13 vectors (the last
+# _be_solve's workspace (one array, so numba counts one reference for it): 12 vectors (the last
 # four its inputs y, ydot, w and its output z), the 4 flow slopes, the pivots (stored as floats), the
 # structured factor (_arrow_factor), the matrix (row major)
-(_W_F, _W_F2, _W_G, _W_G2, _W_ZT, _W_YT, _W_ZOLD, _W_ZS, _W_DZ, _W_Y, _W_YDOT, _W_W,
- _W_Z) = (k * N_STATES for k in range(13))
-_W_DQ = 13 * N_STATES
+(_W_F, _W_G, _W_G2, _W_ZT, _W_YT, _W_ZOLD, _W_ZS, _W_DZ, _W_Y, _W_YDOT, _W_W,
+ _W_Z) = (k * N_STATES for k in range(12))
+_W_DQ = 12 * N_STATES
 _W_PIV = _W_DQ + 4
 _W_ARW = _W_PIV + N_STATES
 _W_JAC = _W_ARW + ARROW_WORK
@@ -361,13 +361,27 @@ def _arrow_solve(ws, oj, oa, ob):
 
 
 @njit(inline="always")
-def _newton_solve(ws, ob, dense):
-    """ws[ob:ob + 16] <- J^-1 of it with whichever factor _be_solve made in its workspace ws (from
-    0): dense LU (in its jac, piv) or structured (arw)."""
+def _newton_solve(ws, dense):
+    """dz <- J^-1 dz in _be_solve's workspace ws, with whichever factor it made there: dense LU (in its
+    jac, piv) or structured (arw). (Fixed offsets: numba compiles a function once per set of literal
+    arguments, so one vector for every solve keeps one compiled copy of each solve.)"""
     if dense:
-        _lu_solve(ws, _W_JAC, _W_PIV, ob, N_STATES)
+        _lu_solve(ws, _W_JAC, _W_PIV, _W_DZ, N_STATES)
     else:
-        _arrow_solve(ws, _W_JAC, _W_ARW, ob)
+        _arrow_solve(ws, _W_JAC, _W_ARW, _W_DZ)
+
+
+@njit(inline="always")
+def _sensitivity(ws, tau_end, dense):
+    """Prescribed mode: w <- dz/du, J dz/du = -dG/du: the piston rows carry x_end(u) = start + u tau_end,
+    the others the previous substep's sensitivity (w, kept in solver coordinates)."""
+    ws[_W_DZ] = tau_end
+    ws[_W_DZ + 1] = 1.0
+    for i in range(2, N_STATES):
+        ws[_W_DZ + i] = ws[_W_W + i]
+    _newton_solve(ws, dense)
+    for i in range(N_STATES):
+        ws[_W_W + i] = ws[_W_DZ + i]
 
 
 @njit(inline="always")
@@ -396,26 +410,38 @@ def to_solver(y, P, z):
 
 
 @njit(error_model="numpy")
-def _residual(ws, oz, dt, prescribed, f_m, P, tab, of, og):
-    """Backward-Euler residual g(z) in solver coordinates, of the iterate ws[oz:oz + 16] from the
-    step start at ws[_W_ZOLD] (ws: _be_solve's workspace); ws[of:of + 16] receives rhs at z,
-    ws[og:og + 16] the residual, ws[_W_YT] the physical state of z. False if invalid.
+def _residual(ws, dt, prescribed, f_m, P, tab):
+    """Backward-Euler residual g(z) in solver coordinates, of the trial iterate z = ws[_W_ZT] from the
+    step start at ws[_W_ZOLD] (ws: _be_solve's workspace): rhs at z into its f, the residual into
+    g2, the physical state of z into yt. False if invalid. (One set of offsets, so one compiled copy.)
 
     Oil rows: psi_new - psi_old - dt beta (inflow - V')/V, i.e. dt * p' * beta/beta_eff;
     identical to p_new - p_old - dt p' for the literal model.
     """
-    from_solver_at(ws, oz, P, ws, _W_YT)
+    from_solver_at(ws, _W_ZT, P, ws, _W_YT)
     if not volumes_ok_at(ws[_W_YT + IX_M], ws[_W_YT + IX_S], P):
         return False
-    rhs_at(ws, _W_YT, f_m, P, tab, ws, of)
+    rhs_at(ws, _W_YT, f_m, P, tab, ws, _W_F)
     for i in range(N_STATES):
-        ws[og + i] = ws[oz + i] - ws[_W_ZOLD + i] - dt * ws[of + i]
+        ws[_W_G2 + i] = ws[_W_ZT + i] - ws[_W_ZOLD + i] - dt * ws[_W_F + i]
     beta = P[K_BETA]
     for i in (IP_L, IP_U):
-        ws[og + i] = ws[oz + i] - ws[_W_ZOLD + i] - dt * ws[of + i] * beta / beta_eff(ws[_W_YT + i], P)
+        ws[_W_G2 + i] = ws[_W_ZT + i] - ws[_W_ZOLD + i] - dt * ws[_W_F + i] * beta / beta_eff(ws[_W_YT + i], P)
     if prescribed:
-        ws[og] = 0.0
-        ws[og + 1] = 0.0
+        ws[_W_G2] = 0.0
+        ws[_W_G2 + 1] = 0.0
+    return True
+
+
+@njit(inline="always")
+def _residual_at_iterate(ws, dt, prescribed, f_m, P, tab):
+    """_residual at the iterate zs, the residual into g."""
+    for i in range(N_STATES):
+        ws[_W_ZT + i] = ws[_W_ZS + i]
+    if not _residual(ws, dt, prescribed, f_m, P, tab):
+        return False
+    for i in range(N_STATES):
+        ws[_W_G + i] = ws[_W_G2 + i]
     return True
 
 
@@ -460,15 +486,15 @@ def _be_solve(ws, dt, prescribed, f_m, x_end, v_end, tau_end, P, tab):
         ws[_W_ZS] = x_end
         ws[_W_ZS + 1] = v_end
     if warm:
-        if not _residual(ws, _W_ZS, dt, prescribed, f_m, P, tab, _W_F, _W_G):
+        if not _residual_at_iterate(ws, dt, prescribed, f_m, P, tab):
             return -1
-    elif not _residual(ws, _W_ZS, dt, prescribed, f_m, P, tab, _W_F, _W_G):
+    elif not _residual_at_iterate(ws, dt, prescribed, f_m, P, tab):
         for i in range(n):           # predictor left the valid states: start from y
             ws[_W_ZS + i] = ws[_W_ZOLD + i]
         if prescribed:
             ws[_W_ZS] = x_end
             ws[_W_ZS + 1] = v_end
-        if not _residual(ws, _W_ZS, dt, prescribed, f_m, P, tab, _W_F, _W_G):
+        if not _residual_at_iterate(ws, dt, prescribed, f_m, P, tab):
             return -1
     norm = _scaled_norm(ws, _W_G)
     # from here on yt = from_solver(zs) (the residual's physical state) at the top of each iteration
@@ -480,9 +506,7 @@ def _be_solve(ws, dt, prescribed, f_m, x_end, v_end, tau_end, P, tab):
         # the warm start already passes the loop's residual test: accept it, with its
         # sensitivity from the factored matrix it brought (as an accepted iterate's would be)
         if prescribed:
-            ws[_W_W] = tau_end
-            ws[_W_W + 1] = 1.0
-            _newton_solve(ws, _W_W, dense)
+            _sensitivity(ws, tau_end, dense)
         for i in range(n):
             ws[_W_Z + i] = ws[_W_YT + i]
         return 0
@@ -506,7 +530,7 @@ def _be_solve(ws, dt, prescribed, f_m, x_end, v_end, tau_end, P, tab):
             fresh = True
         for i in range(n):
             ws[_W_DZ + i] = -ws[_W_G + i]
-        _newton_solve(ws, _W_DZ, dense)
+        _newton_solve(ws, dense)
         step = _scaled_norm(ws, _W_DZ)
         if not math.isfinite(step):
             return -1
@@ -518,7 +542,7 @@ def _be_solve(ws, dt, prescribed, f_m, x_end, v_end, tau_end, P, tab):
         for ls in range(8):
             for i in range(n):
                 ws[_W_ZT + i] = ws[_W_ZS + i] + lam * ws[_W_DZ + i]
-            if _residual(ws, _W_ZT, dt, prescribed, f_m, P, tab, _W_F2, _W_G2):
+            if _residual(ws, dt, prescribed, f_m, P, tab):
                 new_norm = _scaled_norm(ws, _W_G2)
                 if new_norm <= (1.0 - 1e-4 * lam) * norm or new_norm < NEWTON_TOL or ls == 7:
                     accepted = True
@@ -532,19 +556,13 @@ def _be_solve(ws, dt, prescribed, f_m, x_end, v_end, tau_end, P, tab):
             continue
         for i in range(n):
             ws[_W_ZS + i] = ws[_W_ZT + i]
-            ws[_W_F + i] = ws[_W_F2 + i]
             ws[_W_G + i] = ws[_W_G2 + i]
         fresh_ok = FULL_NEWTON == 0 and lam == 1.0 and new_norm < 0.3 * norm
         fresh = False
         norm = new_norm
         if lam * step < NEWTON_TOL or norm < 0.1 * NEWTON_TOL:
             if prescribed:
-                # J dz/du = -dG/du: the piston rows carry x_end(u), the others the
-                # previous substep's sensitivity (w is kept in solver coordinates);
-                # the last matrix was built one (converged) iterate ago
-                ws[_W_W] = tau_end
-                ws[_W_W + 1] = 1.0
-                _newton_solve(ws, _W_W, dense)
+                _sensitivity(ws, tau_end, dense)   # the last matrix was built one (converged) iterate ago
             for i in range(n):
                 ws[_W_Z + i] = ws[_W_YT + i]          # = from_solver(zs)
             return it + 1
@@ -596,7 +614,7 @@ def _jacobian(ws, dt, prescribed, f_m, P, tab):
                 if _GROUP_OF[k] == grp:
                     ws[_W_DZ + k] = sign * 1e-7 * max(abs(ws[_W_ZS + k]), _SCALE_C[k])
                     ws[_W_ZT + k] = ws[_W_ZS + k] + ws[_W_DZ + k]
-            if _residual(ws, _W_ZT, dt, prescribed, f_m, P, tab, _W_F2, _W_G2):
+            if _residual(ws, dt, prescribed, f_m, P, tab):
                 break
             if attempt == 1:
                 return False
