@@ -42,8 +42,9 @@ def telemetry(log: RideLog) -> dict[str, dict[str, np.ndarray]]:
 def ending(log: RideLog) -> dict:
     """How the ride ended (outcome, ended_at_s, end_cause), from the log's completion marker; a log
     `forksim recover` salvaged with losses (a corrupt chunk skipped, a damaged record copied) is
-    incomplete whatever its input's marker said: its telemetry or configuration is not the ride's."""
-    problems = salvage_problems(log.recovered) if log.recovered is not None else []
+    incomplete whatever its input's marker said: its telemetry or configuration is not the ride's
+    (a skipped attachment alone is not: lost_attachments says it)."""
+    problems = _telemetry_losses(log)
     if log.completion is not None and not problems:
         return log.completion.summary_fields()
     if log.completion is not None:
@@ -60,8 +61,11 @@ def ending(log: RideLog) -> dict:
 
 def complete(log: RideLog) -> bool:
     """Whether the logged ride ran as configured (finished, or stopped at the end of its course)."""
-    return log.completion is not None and log.completion.complete and not (
-        log.recovered is not None and salvage_problems(log.recovered))
+    return log.completion is not None and log.completion.complete and not _telemetry_losses(log)
+
+
+def _telemetry_losses(log: RideLog) -> list[str]:
+    return salvage_problems(log.recovered, attachments=False) if log.recovered is not None else []
 
 
 def summary(log: RideLog) -> dict:
@@ -187,13 +191,14 @@ def _steps_held(log: RideLog) -> int:
 
 
 def _spec_checks(log: RideLog, metadata: dict) -> list[ChannelCheck]:
-    """The re-run's physics records (damper, spring, tyre, model hash) against the logged ones."""
+    """The re-run's physics records (damper, spring, tyre, model hash) against the logged ones, key
+    by key of the logged record (a key only the re-run has is one an older forksim did not write)."""
     out = []
     for name in ("damper", "spring", "tire", "model"):
         logged, rerun = log.metadata.get(name), metadata.get(name)
         if logged is None or rerun is None:
             continue
-        keys = sorted(k for k in set(logged) | set(rerun) if logged.get(k) != rerun.get(k))
+        keys = sorted(k for k in logged if logged[k] != rerun.get(k))
         out.append(ChannelCheck(f"[{name}]", not keys, "same" if not keys else f"differs in {', '.join(keys)}"))
     return out
 
