@@ -281,17 +281,19 @@ def _arrow_factor(ws, oj, oa):
         # T_S[:, h] = S^-1 J[shaft, hub h], at o + 9 + 3 h
         e0, e1, e2 = ws[oj + N_STATES * c0 + hc], ws[oj + N_STATES * c1 + hc], ws[oj + N_STATES * c2 + hc]
         for i in range(3):
-            ws[oa + o + 9 + 3 * h + i] = ws[oa + o + 3 * i] * e0 + ws[oa + o + 3 * i + 1] * e1 + ws[oa + o + 3 * i + 2] * e2
+            ws[oa + o + 9 + 3 * h + i] = (ws[oa + o + 3 * i] * e0 + ws[oa + o + 3 * i + 1] * e1
+                                          + ws[oa + o + 3 * i + 2] * e2)
     for h in range(2):
         hr = IP_L + h
         # K_S[h, :] = J[hub h, shaft] S^-1, at o + 15 + 3 h
         e0, e1, e2 = ws[oj + N_STATES * hr + c0], ws[oj + N_STATES * hr + c1], ws[oj + N_STATES * hr + c2]
         for i in range(3):
             ws[oa + o + 15 + 3 * h + i] = e0 * ws[oa + o + i] + e1 * ws[oa + o + 3 + i] + e2 * ws[oa + o + 6 + i]
-    m00 -= ws[oj + N_STATES * l + c0] * ws[oa + o + 9] + ws[oj + N_STATES * l + c1] * ws[oa + o + 10] + ws[oj + N_STATES * l + c2] * ws[oa + o + 11]
-    m01 -= ws[oj + N_STATES * l + c0] * ws[oa + o + 12] + ws[oj + N_STATES * l + c1] * ws[oa + o + 13] + ws[oj + N_STATES * l + c2] * ws[oa + o + 14]
-    m10 -= ws[oj + N_STATES * u + c0] * ws[oa + o + 9] + ws[oj + N_STATES * u + c1] * ws[oa + o + 10] + ws[oj + N_STATES * u + c2] * ws[oa + o + 11]
-    m11 -= ws[oj + N_STATES * u + c0] * ws[oa + o + 12] + ws[oj + N_STATES * u + c1] * ws[oa + o + 13] + ws[oj + N_STATES * u + c2] * ws[oa + o + 14]
+    jl, ju = oj + N_STATES * l, oj + N_STATES * u      # rows l and u of J
+    m00 -= ws[jl + c0] * ws[oa + o + 9] + ws[jl + c1] * ws[oa + o + 10] + ws[jl + c2] * ws[oa + o + 11]
+    m01 -= ws[jl + c0] * ws[oa + o + 12] + ws[jl + c1] * ws[oa + o + 13] + ws[jl + c2] * ws[oa + o + 14]
+    m10 -= ws[ju + c0] * ws[oa + o + 9] + ws[ju + c1] * ws[oa + o + 10] + ws[ju + c2] * ws[oa + o + 11]
+    m11 -= ws[ju + c0] * ws[oa + o + 12] + ws[ju + c1] * ws[oa + o + 13] + ws[ju + c2] * ws[oa + o + 14]
     # the hub's 2x2, partial pivoting
     swap = abs(m10) > abs(m00)
     if swap:
@@ -318,7 +320,8 @@ def _arrow_solve(ws, oj, oa, ob):
     l, u = IP_L, IP_U
     x0 = ws[ob + 0]                                   # rows 0-1: identity
     x1 = ws[ob + 1]
-    ws[ob + IP_B] = (ws[ob + IP_B] - ws[oj + N_STATES * IP_B + 0] * x0 - ws[oj + N_STATES * IP_B + 1] * x1) / ws[oj + N_STATES * IP_B + IP_B]
+    jb = oj + N_STATES * IP_B                          # row p_b of J
+    ws[ob + IP_B] = (ws[ob + IP_B] - ws[jb + 0] * x0 - ws[jb + 1] * x1) / ws[jb + IP_B]
     # reduced right-hand side of the hub: b_hub - J[hub, 0:2] x_m,v_m - sum K_leaf b_leaf
     rl = ws[ob + l] - ws[oj + N_STATES * l + 0] * x0 - ws[oj + N_STATES * l + 1] * x1
     ru = ws[ob + u] - ws[oj + N_STATES * u + 0] * x0 - ws[oj + N_STATES * u + 1] * x1
