@@ -131,9 +131,11 @@ def test_rim_strike_reads_a_square_edge_corner_exactly_wherever_the_samples_fall
 
 
 def _overlap_reference(z, dx, c, a):
-    """The enveloping sums of wheel_force written plainly in numpy (every sample and every vertex
-    under the arc, no early-outs): (equivalent deflection, normal x, normal z, local deflection,
-    contact point)."""
+    """The enveloping sums of wheel_force written plainly in numpy, with no early-outs: the
+    clipped trapezoid over every sample, and for every vertex under the arc between two samples
+    its pieces (to its neighbouring nodes: the samples, or the vertices before and after it where
+    nearer) on the real terrain less the same pieces on the straight line between the two
+    samples' points. (equivalent deflection, normal x, normal z, local deflection, contact point)."""
     c, a = np.asarray(c, float), np.asarray(a, float)
     d = np.array([a[2] * a[0], a[2] * a[1], -1.0 + a[2] * a[2]])
     d /= np.linalg.norm(d)
@@ -147,24 +149,57 @@ def _overlap_reference(z, dx, c, a):
     w = (height(c[0] + u * f[0]) - (c[2] + u * f[2])) / d[2]
     w = (height(c[0] + u * f[0] + w * d[0]) - (c[2] + u * f[2])) / d[2]
     w = np.maximum(w, 0.0)
-    r = np.hypot(u, w)
-    dl = R - r
-    on = dl > 0.0
-    wt = np.where(on, dl, 0.0) * M.du
-    v = u[:, None] * f + w[:, None] * d                      # centre -> terrain point
-    s = -(v * (wt / np.maximum(r, 1e-9))[:, None]).sum(axis=0)
-    p = (v * wt[:, None]).sum(axis=0) / wt.sum()
-    dmax = max(dl[on].max(), 0.0)
+    sums = np.zeros(6)        # area, normal x, normal z, moment of the contact point x, y, z
+
+    def piece(sign, ua, va, ub, vb):
+        """sign x the clipped trapezoid piece between the points va (at ua) and vb (at ub > ua)."""
+        da, db = R - np.linalg.norm(va), R - np.linalg.norm(vb)
+        wts = [float(tr.clipped_trapezoid(np.array([ua, ub]), np.array([da, 0.0 if db > 0 else db]))),
+               float(tr.clipped_trapezoid(np.array([ua, ub]), np.array([0.0 if da > 0 else da, db])))]
+        for wt, v, dl in zip(wts, (va, vb), (da, db)):
+            if dl > 0.0:
+                wt *= sign
+                sums[:] += [wt, -wt * v[0] / np.linalg.norm(v), -wt * v[2] / np.linalg.norm(v), *(wt * v)]
+
+    def at(uu, ww):
+        return uu * f + ww * d
+
+    for j in range(u.size - 1):
+        piece(1.0, u[j], at(u[j], w[j]), u[j + 1], at(u[j + 1], w[j + 1]))
+    dl = R - np.hypot(u, w)
+    dmax = max(dl.max(), 0.0)
     i = np.arange(max(0, int((c[0] - R) / dx)), min(z.size - 1, int((c[0] + R) / dx) + 1) + 1)
     vx, vz = i * dx - c[0], z[i] - c[2]
     vy = -(a[0] * vx + a[2] * vz) / a[1]
     vv = np.stack([vx, vy, vz], axis=1)
-    inside = (vv @ d > 0.0) & (np.abs(vv @ f) <= u[-1])
-    if inside.any():
-        dmax = max(dmax, (R - np.linalg.norm(vv[inside], axis=1)).max())
-    nn = math.hypot(s[0], s[2])
-    defl = np.interp(wt.sum(), M.table_area, M.table_defl)
-    return defl, s[0] / nn, s[2] / nn, dmax, c + p
+    uv, wv = vv @ f, vv @ d
+    under = (wv > 0.0) & (np.abs(uv) <= u[-1])
+    if under.any():
+        dmax = max(dmax, (R - np.linalg.norm(vv[under], axis=1)).max())
+    for k in np.flatnonzero((wv > 0.0) & (np.abs(uv) < u[-1])):
+        j = np.searchsorted(u, uv[k], side="right") - 1
+        slope = (w[j + 1] - w[j]) / (u[j + 1] - u[j])
+        left, right = (u[j], None), (u[j + 1], None)
+        for m in (k - 1, k + 1):
+            if 0 <= m < i.size and wv[m] > 0.0:
+                if left[0] < uv[m] < uv[k]:
+                    left = (uv[m], m)
+                elif uv[k] < uv[m] < right[0]:
+                    right = (uv[m], m)
+        straight = at(uv[k], w[j] + (uv[k] - u[j]) * slope)
+        if left[1] is None:
+            piece(1.0, u[j], at(u[j], w[j]), uv[k], vv[k])
+            piece(-1.0, u[j], at(u[j], w[j]), uv[k], straight)
+        else:
+            m = left[1]
+            piece(1.0, uv[m], vv[m], uv[k], vv[k])
+            piece(-1.0, uv[m], at(uv[m], w[j] + (uv[m] - u[j]) * slope), uv[k], straight)
+        if right[1] is None:
+            piece(1.0, uv[k], vv[k], u[j + 1], at(u[j + 1], w[j + 1]))
+            piece(-1.0, uv[k], straight, u[j + 1], at(u[j + 1], w[j + 1]))
+    nn = math.hypot(sums[1], sums[2])
+    defl = np.interp(sums[0], M.table_area, M.table_defl)
+    return defl, sums[1] / nn, sums[2] / nn, dmax, c + sums[3:] / sums[0]
 
 
 def test_the_early_outs_change_nothing_over_rough_ground_edges_and_rocks():

@@ -169,6 +169,19 @@ OUT = named_indices("TyreOut", ("force_x_n", "force_y_n", "force_z_n", "contact_
 N_OUT = len(OUT)
 
 
+def clipped_trapezoid(u: np.ndarray, overlap: np.ndarray) -> np.ndarray:
+    """The overlap area by the kernel's rule (module docstring, 1): the trapezoid over the pieces
+    between neighbouring samples u (increasing), where a piece with one end outside (overlap <= 0)
+    counts only up to where the overlap, linear between its ends, reaches zero. overlap: (..., n)."""
+    da, db = overlap[..., :-1], overlap[..., 1:]
+    half = 0.5 * np.diff(u)
+    both = (da > 0.0) & (db > 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        one = np.where(da > 0.0, da * da / (da - db), db * db / (db - da))
+    piece = np.where(both, da + db, np.where((da > 0.0) | (db > 0.0), one, 0.0)) * half
+    return piece.sum(axis=-1)
+
+
 class TireModel:
     """Precomputed samples, calibration table and packed parameters for the kernel."""
 
@@ -177,16 +190,13 @@ class TireModel:
         R = params.radius_m
         phi_max = math.radians(params.sample_half_angle_deg)
         phi = np.linspace(-phi_max, phi_max, params.samples)
-        dphi = phi[1] - phi[0]
         self.u = R * np.sin(phi)
-        w = R * np.cos(phi) * dphi
-        w[0] *= 0.5
-        w[-1] *= 0.5
-        self.du = w
+        #: the pieces of the trapezoid between neighbouring samples (m)
+        self.du = np.diff(self.u)
         # Flat-ground calibration: overlap area of this sample set vs centre penetration.
         self.table_defl = np.linspace(0.0, 0.5 * R, 4001)
         r = np.sqrt(self.u[None, :] ** 2 + (R - self.table_defl[:, None]) ** 2)
-        self.table_area = np.sum(np.maximum(R - r, 0.0) * self.du[None, :], axis=1)
+        self.table_area = clipped_trapezoid(self.u, R - r)
         self.packed = np.array([
             R, params.vertical_stiffness_n_m, params.vertical_damping_n_s_m, params.rim_deflection_m,
             params.rim_stiffness_n_m, params.friction_mu, params.long_slip_stiffness_per_n,
@@ -207,6 +217,56 @@ def _height(z, dx, x):
         return z[n - 1]
     t = s - i
     return z[i] + t * (z[i + 1] - z[i])
+
+
+@njit(inline="always")
+def _sample_w(z, dx, xu, zu, dxv, dzv):
+    """The terrain's distance w along d below the point (xu, zu) of a sample's chord: two look-ups
+    (the second where the first one's point lies), clamped at 0 (terrain above the centre)."""
+    w = (_height(z, dx, xu) - zu) / dzv
+    w = (_height(z, dx, xu + w * dxv) - zu) / dzv
+    return w if w > 0.0 else 0.0
+
+
+@njit(inline="always")
+def _fill(j, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv):
+    """Sample j's terrain distance and radius where the early-out skipped them (wbuf[j] < 0)."""
+    if wbuf[j] < 0.0:
+        w = _sample_w(z, dx, c[0] + u[j] * fx, c[2] + u[j] * fz, dxv, dzv)
+        wbuf[j] = w
+        rbuf[j] = math.sqrt(u[j] * u[j] + w * w)
+
+
+@njit(inline="always")
+def _node(acc, wt, r, vx, vy, vz):
+    """Add a node of weight wt (its overlap times its share of the trapezoid) at the point v from
+    the centre, r = |v|, to the sums acc = (area, normal x, normal z, moment of the point x, y, z)."""
+    acc[0] += wt
+    inv = wt / max(r, 1e-9)
+    acc[1] -= vx * inv
+    acc[2] -= vz * inv
+    acc[3] += vx * wt
+    acc[4] += vy * wt
+    acc[5] += vz * wt
+
+
+@njit(inline="always")
+def _piece(acc, sign, R, ua, ra, vax, vay, vaz, ub, rb, vbx, vby, vbz):
+    """sign x one straight piece of the trapezoid, from the point a (at u = ua, ra from the centre)
+    to b (ub > ua): half its length to each end inside the circle, and where one end is outside,
+    only the part up to where the overlap, linear between the ends, reaches zero."""
+    da = R - ra
+    db = R - rb
+    if da <= 0.0 and db <= 0.0:
+        return
+    half = sign * 0.5 * (ub - ua)
+    if da > 0.0 and db > 0.0:
+        _node(acc, half * da, ra, vax, vay, vaz)
+        _node(acc, half * db, rb, vbx, vby, vbz)
+    elif da > 0.0:
+        _node(acc, half * da * da / (da - db), ra, vax, vay, vaz)
+    else:
+        _node(acc, half * db * db / (db - da), rb, vbx, vby, vbz)
 
 
 @njit(inline="always")
@@ -257,29 +317,42 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
     fx = dyv * a[2] - dzv * a[1]
     fy = dzv * a[0] - dxv * a[2]
     fz = dxv * a[1] - dyv * a[0]
-    area = 0.0
-    sx = 0.0
-    sz = 0.0
-    wsum = 0.0
-    px = 0.0
-    py = 0.0
-    pz = 0.0
     dmax = 0.0           # the local deflection: the deepest terrain point's radial overlap
     rx = 0.0             # ... and the unit vector from it to the centre
     ry = 0.0
     rz = 0.0
+    acc = np.zeros(6)    # the overlap sums: area, normal (x, z), moment of the contact point (x, y, z)
+    n_u = u.shape[0]
+    rr = R * R
+    umax = u[n_u - 1]
+    # How far the straight line between two neighbouring samples' circle points can dip inside the
+    # circle (its sagitta, |b''| du^2 / 8 with b(u) = sqrt(R^2 - u^2), largest over the arc's last
+    # interval), doubled: a sample farther than this outside the circle cannot, with its
+    # neighbour, make a straight terrain chord overlap (the kink corrections below).
+    b_end = math.sqrt(rr - umax * umax)
+    sag = 0.25 * rr / (b_end * b_end * b_end) * du[n_u - 2] * du[n_u - 2]
+    # Each sample's terrain distance w along d and its point's distance r from the centre; w = -1
+    # where skipped (the point then lies more than `sag` outside the circle). j_in_lo..j_in_hi:
+    # the samples inside the circle; j_near_lo..j_near_hi: those within `sag` of it or inside.
+    wbuf = np.empty(n_u)
+    rbuf = np.empty(n_u)
+    j_in_lo = n_u
+    j_in_hi = -1
+    j_near_lo = n_u
+    j_near_hi = -1
     # An exact early-out (module docstring, 6): a sample whose tyre-circle point lies above every
-    # terrain height its two look-ups can reach overlaps nothing and adds nothing, so it is skipped
-    # on a bound from the grid points around it, without its divisions, look-ups and root.
+    # terrain height its two look-ups can reach (by `sag` more) is outside the circle and not near
+    # it, so it is skipped on a bound from the grid points around it, without its divisions,
+    # look-ups and root.
     n_z = z.shape[0]
     inv_dx = 1.0 / dx
     adzv = -dzv
     adxv = abs(dxv)
     may_skip = adzv > 0.5
     depth2 = adzv * adzv * (1.0 + 1e-6)   # (the circle's depth below the centre along d)^2, per R^2 - u^2
-    rr = R * R
+    margin = adzv * sag
     shift_max = 0.25 * dx * adzv
-    for j in range(u.shape[0]):
+    for j in range(n_u):
         uj = u[j]
         xu = c[0] + uj * fx
         zu = c[2] + uj * fz
@@ -291,72 +364,177 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
                 for q in range(g - 1, g + 4):   # max/min, not if/elif: no branch to mispredict
                     hi = max(hi, z[q])
                     lo = min(lo, z[q])
-                gap = zu - hi
+                gap = zu - hi - margin
                 if gap > 0.0 and gap * gap >= depth2 * (rr - uj * uj) and (zu - lo) * adxv <= shift_max:
+                    wbuf[j] = -1.0
                     continue
-        w = (_height(z, dx, xu) - zu) / dzv
-        w = (_height(z, dx, xu + w * dxv) - zu) / dzv
-        if w < 0.0:
-            w = 0.0
+        w = _sample_w(z, dx, xu, zu, dxv, dzv)
+        wbuf[j] = w
         r = math.sqrt(uj * uj + w * w)
+        rbuf[j] = r
+        ws = w - sag
+        if ws < 0.0 or ws * ws + uj * uj < rr:
+            j_near_lo = min(j_near_lo, j)
+            j_near_hi = max(j_near_hi, j)
         dl = R - r
         if dl > 0.0:
-            wt = dl * du[j]
-            area += wt
-            # vector from the centre to the terrain point: uj f + w d
-            vx = uj * fx + w * dxv
-            vy = uj * fy + w * dyv
-            vz = uj * fz + w * dzv
-            inv = wt / max(r, 1e-9)
-            sx -= vx * inv
-            sz -= vz * inv
+            j_in_lo = min(j_in_lo, j)
+            j_in_hi = max(j_in_hi, j)
             if dl > dmax:
-                dmax, rx, ry, rz = _deepest(dl, r, vx, vy, vz)
-            wsum += wt
-            px += vx * wt
-            py += vy * wt
-            pz += vz * wt
-    if area > 0.0 and abs(a[1]) > 1e-6:
-        # The terrain's vertices (its grid points; a square edge's corner is one): on a convex
-        # corner the nearest terrain point is the vertex itself, which the fixed samples straddle
-        # (module docstring, 4), so the local deflection is also taken at every vertex under the
-        # sampled arc, where the ridge line z = z[i] at x = x_i crosses the wheel plane.
-        umax = u[u.shape[0] - 1]
+                dmax, rx, ry, rz = _deepest(dl, r, uj * fx + w * dxv, uj * fy + w * dyv, uj * fz + w * dzv)
+    # The samples' trapezoid (module docstring, 1), piece by piece between neighbours.
+    for j in range(max(j_in_lo - 1, 0), min(j_in_hi, n_u - 2) + 1):
+        _fill(j, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+        _fill(j + 1, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+        ua = u[j]
+        ub = u[j + 1]
+        wa = wbuf[j]
+        wb = wbuf[j + 1]
+        _piece(acc, 1.0, R, ua, rbuf[j], ua * fx + wa * dxv, ua * fy + wa * dyv, ua * fz + wa * dzv,
+               ub, rbuf[j + 1], ub * fx + wb * dxv, ub * fy + wb * dyv, ub * fz + wb * dzv)
+    if abs(a[1]) > 1e-6:
+        # The terrain's vertices (its grid points; a square edge's corners are two), where each
+        # one's ridge line z = z[i] at x = x_i crosses the wheel plane, at (uu, ww) in the plane.
+        # (1) The local deflection: on a convex corner the nearest terrain point is the vertex
+        # itself, which the fixed samples straddle (module docstring, 4).
+        # (2) The kinks (module docstring, 1): a vertex between samples j and j+1 is made a node
+        # of the trapezoid; what its pieces add is theirs on the real terrain less theirs on the
+        # straight line between the two samples' points (the same nodes on it): nothing where the
+        # terrain is straight, nothing as the vertex reaches a sample.
+        inv_a1 = 1.0 / a[1]
+        kx = fx - fy * a[0] * inv_a1        # uu = f . v with the plane's vy substituted
+        kz = fz - fy * a[2] * inv_a1
+        ex = dxv - dyv * a[0] * inv_a1      # ww = d . v likewise
+        ez = dzv - dyv * a[2] * inv_a1
         i_lo = max(0, int((c[0] - R) / dx))
-        i_hi = min(z.shape[0] - 1, int((c[0] + R) / dx) + 1)
+        i_hi = min(n_z - 1, int((c[0] + R) / dx) + 1)
         # exact early-out: a vertex whose distance from the centre in x and z alone is already at
         # least R - dmax (plus a nanometre) cannot deepen dmax
         reach = R - dmax + 1e-9
         reach2 = reach * reach
+        jv = 0
+        # Whether vertices i-1, i, i+1 may be inside the circle (their x-z distance from the
+        # centre, |v| >= it, is less than R): a vertex's pieces can change the sums only if it or
+        # a neighbour is inside, or one of its interval's samples is inside or near the circle.
+        vx = i_lo * dx - c[0]
+        vz = z[i_lo] - c[2]
+        in_cur = vx * vx + vz * vz < rr
+        in_prev = False
         for i in range(i_lo, i_hi + 1):
+            in_next = False
+            if i + 1 <= i_hi:
+                vx = (i + 1) * dx - c[0]
+                vz = z[i + 1] - c[2]
+                in_next = vx * vx + vz * vz < rr
+            near_in = in_prev or in_cur or in_next
+            was_in = in_cur
+            in_prev = in_cur
+            in_cur = in_next
+            if not near_in and j_near_hi < 0:
+                continue
             vx = i * dx - c[0]
             vz = z[i] - c[2]
-            if vx * vx + vz * vz >= reach2:
-                continue
-            vy = -(a[0] * vx + a[2] * vz) / a[1]
-            uu = vx * fx + vy * fy + vz * fz
-            ww = vx * dxv + vy * dyv + vz * dzv
+            uu = vx * kx + vz * kz
+            ww = vx * ex + vz * ez
             if ww <= 0.0 or abs(uu) > umax:
                 continue
-            r = math.sqrt(vx * vx + vy * vy + vz * vz)
-            dl = R - r
-            if dl > dmax:
-                dmax, rx, ry, rz = _deepest(dl, r, vx, vy, vz)
-                reach = R - dmax + 1e-9
-                reach2 = reach * reach
+            vy = -(a[0] * vx + a[2] * vz) * inv_a1
+            rxz2 = vx * vx + vz * vz
+            if was_in and rxz2 < reach2:
+                r = math.sqrt(rxz2 + vy * vy)
+                dl = R - r
+                if dl > dmax:
+                    dmax, rx, ry, rz = _deepest(dl, r, vx, vy, vz)
+                    reach = R - dmax + 1e-9
+                    reach2 = reach * reach
+            if abs(uu) >= umax:
+                continue
+            while jv < n_u - 2 and u[jv + 1] <= uu:
+                jv += 1
+            while jv > 0 and u[jv] > uu:
+                jv -= 1
+            if not near_in and (jv + 1 < j_near_lo or jv > j_near_hi):
+                continue    # exact early-out: every node of its pieces outside the circle, real or straight
+            _fill(jv, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+            _fill(jv + 1, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+            ua = u[jv]
+            ub = u[jv + 1]
+            wa = wbuf[jv]
+            wb = wbuf[jv + 1]
+            slope = (wb - wa) / (ub - ua)
+            wl = wa + (uu - ua) * slope           # the straight line's point at the vertex
+            # its neighbours: the interval's samples, or the vertex before or after it where that
+            # one lies nearer in the same interval (on either side: leaned and yawed, a steep
+            # face's two corners can cross the plane in either order)
+            lo_q = -1
+            hi_q = -1
+            lo_u = ua
+            hi_u = ub
+            for q in (i - 1, i + 1):
+                if i_lo <= q <= i_hi:
+                    qx = q * dx - c[0]
+                    qz = z[q] - c[2]
+                    if qx * ex + qz * ez > 0.0:
+                        un = qx * kx + qz * kz
+                        if lo_u < un < uu:
+                            lo_u = un
+                            lo_q = q
+                        elif uu < un < hi_u:
+                            hi_u = un
+                            hi_q = q
+            # the left neighbour, real and on the straight line
+            if lo_q < 0:
+                lw = wa
+                lwl = wa
+            else:
+                qx = lo_q * dx - c[0]
+                qz = z[lo_q] - c[2]
+                lw = qx * ex + qz * ez
+                lwl = wa + (lo_u - ua) * slope
+            if ww == wl and lw == lwl:
+                continue    # exact early-out: real and straight nodes the same, its pieces cancel
+            rv = math.sqrt(uu * uu + ww * ww)
+            rl = math.sqrt(uu * uu + wl * wl)
+            lx = uu * fx + wl * dxv
+            ly = uu * fy + wl * dyv
+            lz = uu * fz + wl * dzv
+            if lo_q < 0:
+                ra = rbuf[jv]
+                vax = ua * fx + wa * dxv
+                vay = ua * fy + wa * dyv
+                vaz = ua * fz + wa * dzv
+                _piece(acc, 1.0, R, ua, ra, vax, vay, vaz, uu, rv, vx, vy, vz)
+                _piece(acc, -1.0, R, ua, ra, vax, vay, vaz, uu, rl, lx, ly, lz)
+            else:
+                qx = lo_q * dx - c[0]
+                qz = z[lo_q] - c[2]
+                qy = -(a[0] * qx + a[2] * qz) * inv_a1
+                _piece(acc, 1.0, R, lo_u, math.sqrt(lo_u * lo_u + lw * lw), qx, qy, qz, uu, rv, vx, vy, vz)
+                _piece(acc, -1.0, R, lo_u, math.sqrt(lo_u * lo_u + lwl * lwl), lo_u * fx + lwl * dxv,
+                       lo_u * fy + lwl * dyv, lo_u * fz + lwl * dzv, uu, rl, lx, ly, lz)
+            if hi_q < 0:
+                rb = rbuf[jv + 1]
+                vbx = ub * fx + wb * dxv
+                vby = ub * fy + wb * dyv
+                vbz = ub * fz + wb * dzv
+                _piece(acc, 1.0, R, uu, rv, vx, vy, vz, ub, rb, vbx, vby, vbz)
+                _piece(acc, -1.0, R, uu, rl, lx, ly, lz, ub, rb, vbx, vby, vbz)
+    area = acc[0]
+    sx = acc[1]
+    sz = acc[2]
     for k in range(N_OUT):
         out[k] = 0.0
-    if area <= 0.0:
+    nn = math.sqrt(sx * sx + sz * sz)
+    if area <= 0.0 or nn <= 0.0:
         # Airborne: slip forces relax to zero.
         slip_state[0] = 0.0
         slip_state[1] = 0.0
         return 0.0, 0.0, 0.0
-    nn = math.sqrt(sx * sx + sz * sz)
     nx = sx / nn
     nz = sz / nn
-    px /= wsum
-    py /= wsum
-    pz /= wsum
+    px = acc[3] / area
+    py = acc[4] / area
+    pz = acc[5] / area
     defl = _invert_area(area, table_area, table_defl)
     # Normal force: the casing (linear tyre + damping on the centre's approach rate); the rim
     # strikes where the local deflection passes the clearance (module docstring, 4).
