@@ -1,6 +1,7 @@
 """The enveloping tyre: flat-ground stiffness, the overlap area against its closed form, edge
 enveloping without jumps or inverted normals, and the friction limit."""
 
+import bisect
 import math
 
 import numpy as np
@@ -80,6 +81,90 @@ def test_square_edge_is_enveloped_smoothly_and_normals_never_invert():
     assert nz_min < 0.9
 
 
+def _edge_sweep(height, xs, defl0=0.004, dx=0.005):
+    """An upright hub held at defl0 above the ground before a square edge of `height` (its face
+    one grid step wide, the terrain's), moved across it: (equivalent deflection, normal force) at
+    each position, and the exact overlap area over the sampled arc, by fine quadrature of the
+    real piecewise-linear terrain."""
+    x = np.arange(0.0, 4.0, dx)
+    z = np.where(x >= 2.0 - 1e-9, height, 0.0)
+    h = R - defl0
+    got = np.array([_force(z, dx, (xc, 0.0, h), v=(0.0, 0.0, 0.0), spin=0.0)[0][[tr.OUT_DEFL, tr.OUT_N]]
+                    for xc in xs])
+    uf = np.linspace(M.u[0], M.u[-1], 40001)
+    exact = np.array([np.trapezoid(np.maximum(R - np.hypot(uf, h - np.interp(xc + uf, x, z)), 0.0), uf)
+                      for xc in xs])
+    return got[:, 0], got[:, 1], exact
+
+
+@pytest.mark.parametrize("height", [0.05, 0.10])
+def test_overlap_area_on_a_square_edge_is_the_exact_integral(height):
+    # The hub rolls into the edge until the tyre carries ~6x its flat load: the overlap area the
+    # kernel forms (read back through the flat-ground table) is the exact one within 0.5 %. From
+    # the fixed samples alone it read 4.8 % low to 2.9 % high, depending on where they fell.
+    xs = np.arange(1.60, 2.0, 0.001)
+    defl, _, exact = _edge_sweep(height, xs)
+    area = np.interp(defl, M.table_defl, M.table_area)
+    np.testing.assert_allclose(area, exact, rtol=0.005)
+
+
+@pytest.mark.parametrize("height", [0.05, 0.10])
+def test_a_square_edge_loads_the_tyre_without_stairs(height):
+    # 0.05 mm steps into the edge at a fixed hub height: the normal force rises monotonically and
+    # follows its own 8 mm running mean within 0.2 % of the 3 kN it reaches. With each sample
+    # crossing the one-grid-step face in turn, the fixed samples alone rose in stairs: 48 N (5 cm)
+    # and 57 N (10 cm) peak to peak about that mean.
+    xs = np.arange(1.60, 2.0, 0.00005)
+    _, normal, _ = _edge_sweep(height, xs[::20])        # where the force reaches 3 kN
+    xs = xs[(xs >= xs[::20][np.argmax(normal > 500.0)]) & (xs <= xs[::20][np.argmax(normal > 3000.0)])]
+    normal = np.array([_force(np.where(np.arange(0.0, 4.0, 0.005) >= 2.0 - 1e-9, height, 0.0), 0.005,
+                              (xc, 0.0, R - 0.004), v=(0.0, 0.0, 0.0), spin=0.0)[0][tr.OUT_N] for xc in xs])
+    assert np.all(np.diff(normal) >= 0.0)
+    k = 160
+    ripple = (normal - np.convolve(normal, np.ones(k) / k, mode="same"))[k:-k]
+    assert np.ptp(ripple) < 0.002 * 3000.0
+
+
+@pytest.mark.parametrize("height", [0.05, 0.10])
+def test_a_square_edge_corner_alone_loads_the_tyre_from_zero(height):
+    # The hub 10-20 mm above the ground moving into the edge: the corner alone touches first,
+    # between two samples. The force starts from zero and grows by at most 1 N per 0.02 mm up to
+    # 200 N. From the fixed samples alone the corner could sink ~3.5 mm into the tyre unseen, until
+    # one sample on the top took it: 9-11 N steps.
+    dx = 0.005
+    z = np.where(np.arange(0.0, 4.0, dx) >= 2.0 - 1e-9, height, 0.0)
+    for h in np.linspace(R + 0.01, R + 0.02, 5):
+        prev = 0.0
+        for xc in np.arange(1.5, 2.0, 0.00002):
+            normal = _force(z, dx, (xc, 0.0, h), v=(0.0, 0.0, 0.0), spin=0.0)[0][tr.OUT_N]
+            assert normal - prev < 1.0
+            prev = normal
+            if normal > 200.0:
+                break
+        assert prev > 200.0
+
+
+def test_straight_and_smooth_ground_do_not_cog():
+    # The vertices between samples add nothing where the terrain is straight: on a 6 % grade the
+    # force is the same wherever the hub is (the terrain's grid points fall anywhere between the
+    # fixed samples). On a smooth 0.5 m, 1 cm sine (grid points on a curve) the hub, following it
+    # at a 4 mm nominal deflection, sees no kink: the force's second difference over 0.1 mm stays
+    # under 0.01 N (from the fixed samples alone it was 0.05 N, each grid point a kink as it
+    # crossed a sample; the sine's own curvature gives 0.002 N).
+    dx = 0.005
+    x = np.arange(0.0, 6.0, dx)
+    xs = np.arange(2.0, 2.5, 0.0001)
+    for shape in (lambda s: 0.06 * s, lambda s: 0.01 * np.sin(2.0 * np.pi * s / 0.5)):
+        z = shape(x)
+        normal = np.array([_force(z, dx, (xc, 0.0, shape(xc) + R - 0.004), v=(0.0, 0.0, 0.0), spin=0.0)[0][tr.OUT_N]
+                           for xc in xs])
+        assert normal.min() > 400.0
+        if shape(1.0) == 0.06:
+            np.testing.assert_allclose(normal, normal[0], rtol=1e-9)
+        else:
+            assert np.abs(np.diff(normal, 2)).max() < 0.01
+
+
 def test_tangential_force_never_exceeds_friction():
     z = np.zeros(2000)
     slip = np.zeros(2)
@@ -149,23 +234,33 @@ def _overlap_reference(z, dx, c, a):
     w = (height(c[0] + u * f[0]) - (c[2] + u * f[2])) / d[2]
     w = (height(c[0] + u * f[0] + w * d[0]) - (c[2] + u * f[2])) / d[2]
     w = np.maximum(w, 0.0)
-    sums = np.zeros(6)        # area, normal x, normal z, moment of the contact point x, y, z
+    sums = [0.0] * 6          # area, normal x, normal z, moment of the contact point x, y, z
 
     def piece(sign, ua, va, ub, vb):
         """sign x the clipped trapezoid piece between the points va (at ua) and vb (at ub > ua)."""
-        da, db = R - np.linalg.norm(va), R - np.linalg.norm(vb)
-        wts = [float(tr.clipped_trapezoid(np.array([ua, ub]), np.array([da, 0.0 if db > 0 else db]))),
-               float(tr.clipped_trapezoid(np.array([ua, ub]), np.array([0.0 if da > 0 else da, db])))]
-        for wt, v, dl in zip(wts, (va, vb), (da, db)):
-            if dl > 0.0:
-                wt *= sign
-                sums[:] += [wt, -wt * v[0] / np.linalg.norm(v), -wt * v[2] / np.linalg.norm(v), *(wt * v)]
+        ra, rb = math.dist(va, (0.0, 0.0, 0.0)), math.dist(vb, (0.0, 0.0, 0.0))
+        da, db = R - ra, R - rb
+        half = sign * 0.5 * (ub - ua)
+        if da > 0.0 and db > 0.0:
+            nodes = ((half * da, va, ra), (half * db, vb, rb))
+        elif da > 0.0:
+            nodes = ((half * da * da / (da - db), va, ra),)
+        elif db > 0.0:
+            nodes = ((half * db * db / (db - da), vb, rb),)
+        else:
+            nodes = ()
+        for wt, v, r in nodes:
+            for q, add in enumerate((wt, -wt * v[0] / r, -wt * v[2] / r, wt * v[0], wt * v[1], wt * v[2])):
+                sums[q] += add
+
+    fl, dl3 = f.tolist(), d.tolist()
 
     def at(uu, ww):
-        return uu * f + ww * d
+        return (uu * fl[0] + ww * dl3[0], uu * fl[1] + ww * dl3[1], uu * fl[2] + ww * dl3[2])
 
+    ul, wl = u.tolist(), w.tolist()
     for j in range(u.size - 1):
-        piece(1.0, u[j], at(u[j], w[j]), u[j + 1], at(u[j + 1], w[j + 1]))
+        piece(1.0, ul[j], at(ul[j], wl[j]), ul[j + 1], at(ul[j + 1], wl[j + 1]))
     dl = R - np.hypot(u, w)
     dmax = max(dl.max(), 0.0)
     i = np.arange(max(0, int((c[0] - R) / dx)), min(z.size - 1, int((c[0] + R) / dx) + 1) + 1)
@@ -176,36 +271,40 @@ def _overlap_reference(z, dx, c, a):
     under = (wv > 0.0) & (np.abs(uv) <= u[-1])
     if under.any():
         dmax = max(dmax, (R - np.linalg.norm(vv[under], axis=1)).max())
-    for k in np.flatnonzero((wv > 0.0) & (np.abs(uv) < u[-1])):
-        j = np.searchsorted(u, uv[k], side="right") - 1
-        slope = (w[j + 1] - w[j]) / (u[j + 1] - u[j])
-        left, right = (u[j], None), (u[j + 1], None)
+    vv, uv, wv = [tuple(v) for v in vv.tolist()], uv.tolist(), wv.tolist()
+    for k in [k for k in range(len(uv)) if wv[k] > 0.0 and abs(uv[k]) < ul[-1]]:
+        j = bisect.bisect_right(ul, uv[k]) - 1
+        slope = (wl[j + 1] - wl[j]) / (ul[j + 1] - ul[j])
+        left, right = (ul[j], None), (ul[j + 1], None)
         for m in (k - 1, k + 1):
             if 0 <= m < i.size and wv[m] > 0.0:
                 if left[0] < uv[m] < uv[k]:
                     left = (uv[m], m)
                 elif uv[k] < uv[m] < right[0]:
                     right = (uv[m], m)
-        straight = at(uv[k], w[j] + (uv[k] - u[j]) * slope)
+        straight = at(uv[k], wl[j] + (uv[k] - ul[j]) * slope)
         if left[1] is None:
-            piece(1.0, u[j], at(u[j], w[j]), uv[k], vv[k])
-            piece(-1.0, u[j], at(u[j], w[j]), uv[k], straight)
+            piece(1.0, ul[j], at(ul[j], wl[j]), uv[k], vv[k])
+            piece(-1.0, ul[j], at(ul[j], wl[j]), uv[k], straight)
         else:
             m = left[1]
             piece(1.0, uv[m], vv[m], uv[k], vv[k])
-            piece(-1.0, uv[m], at(uv[m], w[j] + (uv[m] - u[j]) * slope), uv[k], straight)
+            piece(-1.0, uv[m], at(uv[m], wl[j] + (uv[m] - ul[j]) * slope), uv[k], straight)
         if right[1] is None:
-            piece(1.0, uv[k], vv[k], u[j + 1], at(u[j + 1], w[j + 1]))
-            piece(-1.0, uv[k], straight, u[j + 1], at(u[j + 1], w[j + 1]))
+            piece(1.0, uv[k], vv[k], ul[j + 1], at(ul[j + 1], wl[j + 1]))
+            piece(-1.0, uv[k], straight, ul[j + 1], at(ul[j + 1], wl[j + 1]))
     nn = math.hypot(sums[1], sums[2])
+    if sums[0] <= 0.0 or nn <= 0.0:
+        return None                                         # no overlap: no force
     defl = np.interp(sums[0], M.table_area, M.table_defl)
-    return defl, sums[1] / nn, sums[2] / nn, dmax, c + sums[3:] / sums[0]
+    return defl, sums[1] / nn, sums[2] / nn, dmax, c + np.array(sums[3:]) / sums[0]
 
 
 def test_the_early_outs_change_nothing_over_rough_ground_edges_and_rocks():
-    # wheel_force skips the samples above the terrain and the vertices too far to deepen the local
-    # deflection (tire.py's docstring, 6): over class-E-like roughness, a 10 cm square edge, rocks
-    # and a climb, leaned and yawed, the enveloping sums agree with the plain reference to rounding.
+    # wheel_force skips the samples above the terrain, the vertices too far to deepen the local
+    # deflection and those whose pieces cannot reach into the circle (tire.py's docstring, 6): over
+    # class-E-like roughness, a 10 cm square edge, rocks and a climb, leaned and yawed, the
+    # enveloping sums agree with the plain reference to rounding, and both see no contact alike.
     rng = np.random.default_rng(7)
     dx = 0.005
     x = np.arange(0.0, 6.0, dx)
@@ -221,9 +320,11 @@ def test_the_early_outs_change_nothing_over_rough_ground_edges_and_rocks():
         a = np.array([-math.sin(yaw) * math.cos(lean), math.cos(yaw) * math.cos(lean), math.sin(lean)])
         c = np.array([cx, 0.0, ground + R * math.cos(lean) - rng.uniform(-0.01, 0.06)])
         out, _ = _force(z, dx, c, axle=a)
-        if out[tr.OUT_N] == 0.0 and out[tr.OUT_DEFL] == 0.0:
+        ref = _overlap_reference(z, dx, c, a)
+        if ref is None:
+            assert out[tr.OUT_DEFL] == 0.0 and out[tr.OUT_N] == 0.0
             continue
-        defl, nx, nz, dmax, p = _overlap_reference(z, dx, c, a)
+        defl, nx, nz, dmax, p = ref
         assert out[tr.OUT_DEFL] == pytest.approx(defl, rel=1e-9, abs=1e-12)
         assert (out[tr.OUT_NX], out[tr.OUT_NZ]) == pytest.approx((nx, nz), abs=1e-9)
         assert out[tr.OUT_DLOCAL] == pytest.approx(dmax, abs=1e-12)
