@@ -272,9 +272,17 @@ def _overlap_reference(z, dx, c, a):
     if under.any():
         dmax = max(dmax, (R - np.linalg.norm(vv[under], axis=1)).max())
     vv, uv, wv = [tuple(v) for v in vv.tolist()], uv.tolist(), wv.tolist()
+
+    def kinked(m, j):
+        """Vertex m's point (between samples j and j+1) as the kink rule takes it, and its point on
+        the straight line between the samples' points."""
+        w_straight = wl[j] + (uv[m] - ul[j]) * (wl[j + 1] - wl[j]) / (ul[j + 1] - ul[j])
+        e = wv[m] - w_straight
+        part = min(max((abs(e) - tr.KINK_MIN_M) / (tr.KINK_FULL_M - tr.KINK_MIN_M), 0.0), 1.0)
+        return at(uv[m], w_straight + part * e), at(uv[m], w_straight)
+
     for k in [k for k in range(len(uv)) if wv[k] > 0.0 and abs(uv[k]) < ul[-1]]:
         j = bisect.bisect_right(ul, uv[k]) - 1
-        slope = (wl[j + 1] - wl[j]) / (ul[j + 1] - ul[j])
         left, right = (ul[j], None), (ul[j + 1], None)
         for m in (k - 1, k + 1):
             if 0 <= m < i.size and wv[m] > 0.0:
@@ -282,16 +290,16 @@ def _overlap_reference(z, dx, c, a):
                     left = (uv[m], m)
                 elif uv[k] < uv[m] < right[0]:
                     right = (uv[m], m)
-        straight = at(uv[k], wl[j] + (uv[k] - ul[j]) * slope)
+        real, straight = kinked(k, j)
         if left[1] is None:
-            piece(1.0, ul[j], at(ul[j], wl[j]), uv[k], vv[k])
+            piece(1.0, ul[j], at(ul[j], wl[j]), uv[k], real)
             piece(-1.0, ul[j], at(ul[j], wl[j]), uv[k], straight)
         else:
             m = left[1]
-            piece(1.0, uv[m], vv[m], uv[k], vv[k])
-            piece(-1.0, uv[m], at(uv[m], wl[j] + (uv[m] - ul[j]) * slope), uv[k], straight)
+            piece(1.0, uv[m], kinked(m, j)[0], uv[k], real)
+            piece(-1.0, uv[m], kinked(m, j)[1], uv[k], straight)
         if right[1] is None:
-            piece(1.0, uv[k], vv[k], ul[j + 1], at(ul[j + 1], wl[j + 1]))
+            piece(1.0, uv[k], real, ul[j + 1], at(ul[j + 1], wl[j + 1]))
             piece(-1.0, uv[k], straight, ul[j + 1], at(ul[j + 1], wl[j + 1]))
     nn = math.hypot(sums[1], sums[2])
     if sums[0] <= 0.0 or nn <= 0.0:

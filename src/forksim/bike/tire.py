@@ -74,6 +74,15 @@ from forksim.jit import named_indices, njit
 SECTION_RADIUS_M = 0.0305
 #: Carcass (casing structure) stiffness at zero pressure, chosen: ~15 % of the air term at 1.6 bar.
 CARCASS_STIFFNESS_N_M = 15_000.0
+#: The kink rule (module docstring, 1), chosen: a grid vertex within 0.1 mm of the straight line
+#: between the samples either side of it is taken on that line (it would change the overlap area
+#: by at most 0.1 mm x half a 5 mm piece, 0.1 % of the area at the static 4 mm deflection: below
+#: the samples' own error on curved ground), one 0.2 mm off or more where it is, between them part
+#: way. On class C ground 99 % of the grid vertices lie within 0.055 mm of that line (the benchmark
+#: course), so smooth and rough ground are left to the samples; square edges, steps, a drop's lip
+#: and rock faces (centimetres) are not.
+KINK_MIN_M = 5.0e-5
+KINK_FULL_M = 1.0e-4
 #: Bead-seat radius of a 29 in (ETRTO 622) rim.
 BEAD_SEAT_RADIUS_M = 0.311
 
@@ -228,13 +237,13 @@ def _sample_w(z, dx, xu, zu, dxv, dzv):
     return w if w > 0.0 else 0.0
 
 
-@njit(inline="always")
+@njit
 def _fill(j, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv):
-    """Sample j's terrain distance and radius where the early-out skipped them (wbuf[j] < 0)."""
-    if wbuf[j] < 0.0:
-        w = _sample_w(z, dx, c[0] + u[j] * fx, c[2] + u[j] * fz, dxv, dzv)
-        wbuf[j] = w
-        rbuf[j] = math.sqrt(u[j] * u[j] + w * w)
+    """Sample j's terrain distance and radius, where the early-out skipped it (wbuf[j] < 0; called
+    only then, a call and not inlined: rare, and inlined it slowed every pass of its loops)."""
+    w = _sample_w(z, dx, c[0] + u[j] * fx, c[2] + u[j] * fz, dxv, dzv)
+    wbuf[j] = w
+    rbuf[j] = math.sqrt(u[j] * u[j] + w * w)
 
 
 @njit(inline="always")
@@ -251,22 +260,27 @@ def _node(acc, wt, r, vx, vy, vz):
 
 
 @njit(inline="always")
-def _piece(acc, sign, R, ua, ra, vax, vay, vaz, ub, rb, vbx, vby, vbz):
-    """sign x one straight piece of the trapezoid, from the point a (at u = ua, ra from the centre)
-    to b (ub > ua): half its length to each end inside the circle, and where one end is outside,
-    only the part up to where the overlap, linear between the ends, reaches zero."""
-    da = R - ra
-    db = R - rb
-    if da <= 0.0 and db <= 0.0:
-        return
-    half = sign * 0.5 * (ub - ua)
-    if da > 0.0 and db > 0.0:
-        _node(acc, half * da, ra, vax, vay, vaz)
-        _node(acc, half * db, rb, vbx, vby, vbz)
-    elif da > 0.0:
-        _node(acc, half * da * da / (da - db), ra, vax, vay, vaz)
-    else:
-        _node(acc, half * db * db / (db - da), rb, vbx, vby, vbz)
+def _side(length, d, d_next):
+    """A node's share of the piece of `length` to its neighbour, the node d inside the circle and
+    the neighbour d_next: half the piece, or where the neighbour is outside (d_next <= 0), half the
+    part up to where the overlap, linear between them, reaches zero."""
+    if d_next > 0.0:
+        return 0.5 * length
+    return 0.5 * length * d / (d - d_next)
+
+
+@njit(inline="always")
+def _kinked(w, w_straight):
+    """A vertex's distance w along d as the kink rule takes it (module docstring, 1): on the
+    straight line w_straight where it departs from it by less than KINK_MIN_M, where it is beyond
+    KINK_FULL_M, and part way in between."""
+    e = w - w_straight
+    ae = abs(e)
+    if ae <= KINK_MIN_M:
+        return w_straight
+    if ae >= KINK_FULL_M:
+        return w
+    return w_straight + e * (ae - KINK_MIN_M) / (KINK_FULL_M - KINK_MIN_M)
 
 
 @njit(inline="always")
@@ -382,25 +396,39 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
             j_in_hi = max(j_in_hi, j)
             if dl > dmax:
                 dmax, rx, ry, rz = _deepest(dl, r, uj * fx + w * dxv, uj * fy + w * dyv, uj * fz + w * dzv)
-    # The samples' trapezoid (module docstring, 1), piece by piece between neighbours.
-    for j in range(max(j_in_lo - 1, 0), min(j_in_hi, n_u - 2) + 1):
-        _fill(j, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
-        _fill(j + 1, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
-        ua = u[j]
-        ub = u[j + 1]
-        wa = wbuf[j]
-        wb = wbuf[j + 1]
-        _piece(acc, 1.0, R, ua, rbuf[j], ua * fx + wa * dxv, ua * fy + wa * dyv, ua * fz + wa * dzv,
-               ub, rbuf[j + 1], ub * fx + wb * dxv, ub * fy + wb * dyv, ub * fz + wb * dzv)
+    # The samples' trapezoid (module docstring, 1): each sample inside the circle weighs half of
+    # each piece to its neighbours, or where the neighbour is outside, only up to where the
+    # overlap, linear between them, reaches zero.
+    for j in range(j_in_lo, j_in_hi + 1):
+        if wbuf[j] < 0.0:
+            continue
+        r = rbuf[j]
+        dl = R - r
+        if dl <= 0.0:
+            continue
+        wt = 0.0
+        if j > 0:
+            if wbuf[j - 1] < 0.0:
+                _fill(j - 1, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+            wt += _side(du[j - 1], dl, R - rbuf[j - 1])
+        if j < n_u - 1:
+            if wbuf[j + 1] < 0.0:
+                _fill(j + 1, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+            wt += _side(du[j], dl, R - rbuf[j + 1])
+        uj = u[j]
+        w = wbuf[j]
+        _node(acc, wt * dl, r, uj * fx + w * dxv, uj * fy + w * dyv, uj * fz + w * dzv)
     if abs(a[1]) > 1e-6:
         # The terrain's vertices (its grid points; a square edge's corners are two), where each
         # one's ridge line z = z[i] at x = x_i crosses the wheel plane, at (uu, ww) in the plane.
         # (1) The local deflection: on a convex corner the nearest terrain point is the vertex
         # itself, which the fixed samples straddle (module docstring, 4).
-        # (2) The kinks (module docstring, 1): a vertex between samples j and j+1 is made a node
-        # of the trapezoid; what its pieces add is theirs on the real terrain less theirs on the
-        # straight line between the two samples' points (the same nodes on it): nothing where the
-        # terrain is straight, nothing as the vertex reaches a sample.
+        # (2) The kinks (module docstring, 1): a vertex between samples j and j+1 is a node of the
+        # trapezoid; what it changes is the sums on the real terrain less those on the straight
+        # line between the two samples' points (the same nodes on it): nothing where the terrain
+        # is straight, nothing as the vertex reaches a sample. A vertex within KINK_MIN_M of the
+        # straight line is taken on it (smooth ground is left to the samples), one beyond
+        # KINK_FULL_M where it is, and in between, part way (so nothing jumps).
         inv_a1 = 1.0 / a[1]
         kx = fx - fy * a[0] * inv_a1        # uu = f . v with the plane's vy substituted
         kz = fz - fy * a[2] * inv_a1
@@ -413,9 +441,13 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
         reach = R - dmax + 1e-9
         reach2 = reach * reach
         jv = 0
+        # the vertices between samples j_near_lo - 1 and j_near_hi + 1 (an interval with a sample
+        # inside or near the circle), none if no sample is near
+        u_near_lo = u[max(j_near_lo - 1, 0)] if j_near_hi >= 0 else 1.0
+        u_near_hi = u[min(j_near_hi + 1, n_u - 1)] if j_near_hi >= 0 else -1.0
         # Whether vertices i-1, i, i+1 may be inside the circle (their x-z distance from the
-        # centre, |v| >= it, is less than R): a vertex's pieces can change the sums only if it or
-        # a neighbour is inside, or one of its interval's samples is inside or near the circle.
+        # centre, |v| >= it, is less than R): a vertex can change the sums only if it or a
+        # neighbour is inside, or a sample of its interval is inside or near the circle.
         vx = i_lo * dx - c[0]
         vz = z[i_lo] - c[2]
         in_cur = vx * vx + vz * vz < rr
@@ -430,95 +462,93 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
             was_in = in_cur
             in_prev = in_cur
             in_cur = in_next
-            if not near_in and j_near_hi < 0:
-                continue
             vx = i * dx - c[0]
             vz = z[i] - c[2]
             uu = vx * kx + vz * kz
+            if not near_in and not u_near_lo <= uu < u_near_hi:
+                continue    # exact early-out: every node near it outside the circle, real or straight
             ww = vx * ex + vz * ez
             if ww <= 0.0 or abs(uu) > umax:
                 continue
-            vy = -(a[0] * vx + a[2] * vz) * inv_a1
-            rxz2 = vx * vx + vz * vz
-            if was_in and rxz2 < reach2:
-                r = math.sqrt(rxz2 + vy * vy)
-                dl = R - r
-                if dl > dmax:
-                    dmax, rx, ry, rz = _deepest(dl, r, vx, vy, vz)
-                    reach = R - dmax + 1e-9
-                    reach2 = reach * reach
+            if was_in:
+                rxz2 = vx * vx + vz * vz
+                if rxz2 < reach2:
+                    vy = -(a[0] * vx + a[2] * vz) * inv_a1
+                    r = math.sqrt(rxz2 + vy * vy)
+                    dl = R - r
+                    if dl > dmax:
+                        dmax, rx, ry, rz = _deepest(dl, r, vx, vy, vz)
+                        reach = R - dmax + 1e-9
+                        reach2 = reach * reach
             if abs(uu) >= umax:
                 continue
             while jv < n_u - 2 and u[jv + 1] <= uu:
                 jv += 1
             while jv > 0 and u[jv] > uu:
                 jv -= 1
-            if not near_in and (jv + 1 < j_near_lo or jv > j_near_hi):
-                continue    # exact early-out: every node of its pieces outside the circle, real or straight
-            _fill(jv, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
-            _fill(jv + 1, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+            if wbuf[jv] < 0.0:
+                _fill(jv, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+            if wbuf[jv + 1] < 0.0:
+                _fill(jv + 1, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
             ua = u[jv]
             ub = u[jv + 1]
             wa = wbuf[jv]
             wb = wbuf[jv + 1]
             slope = (wb - wa) / (ub - ua)
             wl = wa + (uu - ua) * slope           # the straight line's point at the vertex
+            wk = _kinked(ww, wl)
             # its neighbours: the interval's samples, or the vertex before or after it where that
             # one lies nearer in the same interval (on either side: leaned and yawed, a steep
-            # face's two corners can cross the plane in either order)
-            lo_q = -1
-            hi_q = -1
+            # face's two corners can cross the plane in either order), each (u, w, straight w)
             lo_u = ua
             hi_u = ub
+            lo_w = wa
+            hi_w = wb
+            lo_l = wa
+            hi_l = wb
             for q in (i - 1, i + 1):
                 if i_lo <= q <= i_hi:
                     qx = q * dx - c[0]
                     qz = z[q] - c[2]
-                    if qx * ex + qz * ez > 0.0:
+                    wq = qx * ex + qz * ez
+                    if wq > 0.0:
                         un = qx * kx + qz * kz
                         if lo_u < un < uu:
                             lo_u = un
-                            lo_q = q
+                            lo_l = wa + (un - ua) * slope
+                            lo_w = _kinked(wq, lo_l)
                         elif uu < un < hi_u:
                             hi_u = un
-                            hi_q = q
-            # the left neighbour, real and on the straight line
-            if lo_q < 0:
-                lw = wa
-                lwl = wa
-            else:
-                qx = lo_q * dx - c[0]
-                qz = z[lo_q] - c[2]
-                lw = qx * ex + qz * ez
-                lwl = wa + (lo_u - ua) * slope
-            if ww == wl and lw == lwl:
-                continue    # exact early-out: real and straight nodes the same, its pieces cancel
-            rv = math.sqrt(uu * uu + ww * ww)
+                            hi_l = wa + (un - ua) * slope
+                            hi_w = _kinked(wq, hi_l)
+            if wk == wl and lo_w == lo_l and hi_w == hi_l:
+                continue    # exact early-out: it and its neighbours on the straight line: nothing changes
+            rv = math.sqrt(uu * uu + wk * wk)
             rl = math.sqrt(uu * uu + wl * wl)
-            lx = uu * fx + wl * dxv
-            ly = uu * fy + wl * dyv
-            lz = uu * fz + wl * dzv
-            if lo_q < 0:
-                ra = rbuf[jv]
-                vax = ua * fx + wa * dxv
-                vay = ua * fy + wa * dyv
-                vaz = ua * fz + wa * dzv
-                _piece(acc, 1.0, R, ua, ra, vax, vay, vaz, uu, rv, vx, vy, vz)
-                _piece(acc, -1.0, R, ua, ra, vax, vay, vaz, uu, rl, lx, ly, lz)
-            else:
-                qx = lo_q * dx - c[0]
-                qz = z[lo_q] - c[2]
-                qy = -(a[0] * qx + a[2] * qz) * inv_a1
-                _piece(acc, 1.0, R, lo_u, math.sqrt(lo_u * lo_u + lw * lw), qx, qy, qz, uu, rv, vx, vy, vz)
-                _piece(acc, -1.0, R, lo_u, math.sqrt(lo_u * lo_u + lwl * lwl), lo_u * fx + lwl * dxv,
-                       lo_u * fy + lwl * dyv, lo_u * fz + lwl * dzv, uu, rl, lx, ly, lz)
-            if hi_q < 0:
-                rb = rbuf[jv + 1]
-                vbx = ub * fx + wb * dxv
-                vby = ub * fy + wb * dyv
-                vbz = ub * fz + wb * dzv
-                _piece(acc, 1.0, R, uu, rv, vx, vy, vz, ub, rb, vbx, vby, vbz)
-                _piece(acc, -1.0, R, uu, rl, lx, ly, lz, ub, rb, vbx, vby, vbz)
+            dk = R - rv
+            dkl = R - rl
+            r_lo = rbuf[jv] if lo_u == ua else math.sqrt(lo_u * lo_u + lo_w * lo_w)
+            r_hi = rbuf[jv + 1] if hi_u == ub else math.sqrt(hi_u * hi_u + hi_w * hi_w)
+            d_lo = R - r_lo
+            d_hi = R - r_hi
+            d_lo_l = d_lo if lo_w == lo_l else R - math.sqrt(lo_u * lo_u + lo_l * lo_l)
+            d_hi_l = d_hi if hi_w == hi_l else R - math.sqrt(hi_u * hi_u + hi_l * hi_l)
+            # the vertex's own node, real less straight
+            if dk > 0.0:
+                wt = _side(uu - lo_u, dk, d_lo) + _side(hi_u - uu, dk, d_hi)
+                _node(acc, wt * dk, rv, uu * fx + wk * dxv, uu * fy + wk * dyv, uu * fz + wk * dzv)
+            if dkl > 0.0:
+                wt = _side(uu - lo_u, dkl, d_lo_l) + _side(hi_u - uu, dkl, d_hi_l)
+                _node(acc, -wt * dkl, rl, uu * fx + wl * dxv, uu * fy + wl * dyv, uu * fz + wl * dzv)
+            # a neighbouring sample's share of the piece to it, real less straight
+            if lo_u == ua and d_lo > 0.0:
+                wt = _side(uu - ua, d_lo, dk) - _side(uu - ua, d_lo, dkl)
+                if wt != 0.0:
+                    _node(acc, wt * d_lo, r_lo, ua * fx + wa * dxv, ua * fy + wa * dyv, ua * fz + wa * dzv)
+            if hi_u == ub and d_hi > 0.0:
+                wt = _side(ub - uu, d_hi, dk) - _side(ub - uu, d_hi, dkl)
+                if wt != 0.0:
+                    _node(acc, wt * d_hi, r_hi, ub * fx + wb * dxv, ub * fy + wb * dyv, ub * fz + wb * dzv)
     area = acc[0]
     sx = acc[1]
     sz = acc[2]
