@@ -147,10 +147,11 @@ def test_a_square_edge_corner_alone_loads_the_tyre_from_zero(height):
 def test_straight_and_smooth_ground_do_not_cog():
     # The vertices between samples add nothing where the terrain is straight: on a 6 % grade the
     # force is the same wherever the hub is (the terrain's grid points fall anywhere between the
-    # fixed samples). On a smooth 0.5 m, 1 cm sine (grid points on a curve) the hub, following it
-    # at a 4 mm nominal deflection, sees no kink: the force's second difference over 0.1 mm stays
-    # under 0.01 N (from the fixed samples alone it was 0.05 N, each grid point a kink as it
-    # crossed a sample; the sine's own curvature gives 0.002 N).
+    # fixed samples). On a smooth 0.5 m, 1 cm sine (grid points on a curve, each within 0.005 mm
+    # of the straight line between samples: left to them) the hub, following it at a 4 mm
+    # nominal deflection, sees no kink: the force's second difference over 0.1 mm stays under
+    # 0.01 N (measured 0.005; 0.05 N with the old unclipped trapezoid, whose force kinked each time
+    # a sample entered or left the circle).
     dx = 0.005
     x = np.arange(0.0, 6.0, dx)
     xs = np.arange(2.0, 2.5, 0.0001)

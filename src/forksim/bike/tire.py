@@ -7,15 +7,31 @@ Here each wheel's force is a smooth function of its hub position, axle
 direction and velocities, computed from the terrain profile every step:
 
 1. Enveloping. Terrain samples are taken at fixed in-plane forward offsets
-   u_j = R sin(phi_j), |phi_j| <= 65 deg (161 samples, ~3-4 mm apart at the bottom), of the wheel centre (so nothing
-   "cogs" as the wheel rolls over the terrain grid). For each, the terrain
-   point in the wheel plane is found and its radial overlap with the
-   undeformed tyre circle, delta_j = R - |p_j - c|, is summed into an overlap
-   area A = sum delta_j du_j. A square edge thus loads the tyre gradually
-   as it enters the circle, from the edge's corner, instead of striking a
-   rigid disc (Davis's radial-spring idea, in overlap-area form).
+   u_j = R sin(phi_j), |phi_j| <= 65 deg (161 samples, 5.3 mm apart at the bottom, 2.2 mm at
+   the ends), of the wheel centre (so nothing "cogs" as the wheel rolls over the terrain grid).
+   For each, the terrain point in the wheel plane is found and its radial overlap with the
+   undeformed tyre circle, delta_j = R - |p_j - c|, enters an overlap area A = integral of
+   delta du by the trapezoid over the pieces between neighbouring samples, where a piece with
+   one end outside the circle counts only up to where delta, linear between its ends, reaches
+   zero (so A has no kink as a sample enters the circle). A square edge thus loads the tyre
+   gradually as it enters the circle, from the edge's corner, instead of striking a rigid disc
+   (Davis's radial-spring idea, in overlap-area form).
+   Kinks. The terrain is the straight-line interpolation of its grid; between two samples the
+   trapezoid sees it as straight, blind to a grid vertex between them. A square edge's face is
+   one grid step wide, so the fixed samples alone read it as stairs: as the wheel rolled, A
+   rose only while a sample crossed the face (35-70 N steps of normal force, the area 4.8 % off
+   the exact integral, a corner sinking ~3.5 mm into the tyre before any sample saw it). So each
+   vertex under the arc between samples j and j+1 is made a node of the trapezoid, and what it
+   adds is the sums (area, normal, contact point) over its pieces on the real terrain less the
+   same pieces on the straight line between the two samples' terrain points: exactly nothing
+   where the terrain is straight (flat ground, a constant grade), nothing as the vertex reaches a
+   sample (A is continuous in the hub's position), and on a square edge the exact area within
+   0.3 %. A vertex within KINK_MIN_M (0.05 mm) of that straight line is taken on it, one beyond
+   KINK_FULL_M (0.1 mm) where it is, part way between: smooth and rough ground (99 % of class C's
+   vertices lie within 0.055 mm) stays with the samples and costs nothing, edges, steps, lips and
+   rock faces (centimetres) do not (tests/bike/test_tire_model.py).
 2. Equivalent deflection. A is mapped back to the deflection delta_eff that
-   the same sample set gives on flat ground (a table built once), so on flat
+   the same sample set and rule give on flat ground (a table built once), so on flat
    ground delta_eff is exactly the centre's penetration and the vertical
    stiffness is the tyre's linear k_v.
 3. Direction. The normal is the overlap-weighted mean of the unit vectors
@@ -48,11 +64,15 @@ direction and velocities, computed from the terrain profile every step:
    only if its terrain point lies inside the circle, w_j < sqrt(R^2 - u_j^2). Its two look-ups
    read the terrain within a quarter grid step of x_u (the second one moves along d by w dx_d,
    bounded from the lowest grid point near x_u), so where the highest of the six grid points
-   around x_u lies below the circle's point by a margin (a relative 1e-6, far above rounding),
-   the sample cannot overlap and is skipped: 80-95 % of the 161 on the benchmark ride's rough
-   ground (all of them in the air). Likewise a terrain vertex whose distance from the centre
-   in x and z alone reaches R - (the deepest local deflection so far) cannot deepen it. What
-   is skipped would have added nothing, so the forces are the same to the bit; the sums are
+   around x_u lies below the circle's point by a margin (the straight line between two
+   samples' circle points can dip inside the circle by its sagitta, up to 22 um; twice that), the
+   sample cannot overlap, nor make a straight terrain line overlap with its neighbour, and is
+   skipped: 80-95 % of the 161 on the benchmark ride's rough ground (all of them in the air),
+   its look-ups done later only if a neighbour inside the circle or a vertex needs them.
+   Likewise a terrain vertex whose distance from the centre in x and z alone reaches R - (the
+   deepest local deflection so far) cannot deepen it, and one outside the circle, with its
+   neighbours, between samples that are outside it by that margin, changes no sum. What is
+   skipped would have added nothing, so the forces are the same to the bit; the sums are
    checked against a plain numpy reference in tests/bike/test_tire_model.py.
 
 Forces are applied as `xfrc_applied` on the wheel bodies (force at the hub,
