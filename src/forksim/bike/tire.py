@@ -465,13 +465,26 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
         # inside or near the circle), none if no sample is near
         u_near_lo = u[max(j_near_lo - 1, 0)] if j_near_hi >= 0 else 1.0
         u_near_hi = u[min(j_near_hi + 1, n_u - 1)] if j_near_hi >= 0 else -1.0
-        # Whether vertices i-1, i, i+1 may be inside the circle (their x-z distance from the
-        # centre, |v| >= it, is less than R): a vertex can change the sums only if it or a
-        # neighbour is inside, or a sample of its interval is inside or near the circle.
+        # A vertex can change the sums only if it or a neighbour may be inside the circle (its
+        # x-z distance from the centre, |v| >= it, less than R), or a sample of its interval is
+        # inside or near the circle: first the span of such vertices, in a tight loop.
+        i_first = i_hi + 1
+        i_last = i_lo - 1
+        for i in range(i_lo, i_hi + 1):
+            vx = i * dx - c[0]
+            vz = z[i] - c[2]
+            uu = vx * kx + vz * kz
+            if vx * vx + vz * vz < rr or u_near_lo <= uu < u_near_hi:
+                i_first = min(i_first, i)
+                i_last = max(i_last, i)
+        q_lo = i_lo                       # the vertices that can be neighbours
+        q_hi = i_hi
+        i_lo = max(i_lo, i_first - 1)     # those beyond the span and its neighbours change nothing
+        i_hi = min(i_hi, i_last + 1)
         vx = i_lo * dx - c[0]
         vz = z[i_lo] - c[2]
         in_cur = vx * vx + vz * vz < rr
-        in_prev = False
+        in_prev = False                   # (vertex i_lo - 1, outside the span, is outside the circle)
         for i in range(i_lo, i_hi + 1):
             in_next = False
             if i + 1 <= i_hi:
@@ -527,7 +540,7 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
             lo_l = wa
             hi_l = wb
             for q in (i - 1, i + 1):
-                if i_lo <= q <= i_hi:
+                if q_lo <= q <= q_hi:
                     qx = q * dx - c[0]
                     qz = z[q] - c[2]
                     wq = qx * ex + qz * ez
