@@ -7,15 +7,31 @@ Here each wheel's force is a smooth function of its hub position, axle
 direction and velocities, computed from the terrain profile every step:
 
 1. Enveloping. Terrain samples are taken at fixed in-plane forward offsets
-   u_j = R sin(phi_j), |phi_j| <= 65 deg (161 samples, ~3-4 mm apart at the bottom), of the wheel centre (so nothing
-   "cogs" as the wheel rolls over the terrain grid). For each, the terrain
-   point in the wheel plane is found and its radial overlap with the
-   undeformed tyre circle, delta_j = R - |p_j - c|, is summed into an overlap
-   area A = sum delta_j du_j. A square edge thus loads the tyre gradually
-   as it enters the circle, from the edge's corner, instead of striking a
-   rigid disc (Davis's radial-spring idea, in overlap-area form).
+   u_j = R sin(phi_j), |phi_j| <= 65 deg (161 samples, 5.3 mm apart at the bottom, 2.2 mm at
+   the ends), of the wheel centre (so nothing "cogs" as the wheel rolls over the terrain grid).
+   For each, the terrain point in the wheel plane is found and its radial overlap with the
+   undeformed tyre circle, delta_j = R - |p_j - c|, enters an overlap area A = integral of
+   delta du by the trapezoid over the pieces between neighbouring samples, where a piece with
+   one end outside the circle counts only up to where delta, linear between its ends, reaches
+   zero (so A has no kink as a sample enters the circle). A square edge thus loads the tyre
+   gradually as it enters the circle, from the edge's corner, instead of striking a rigid disc
+   (Davis's radial-spring idea, in overlap-area form).
+   Kinks. The terrain is the straight-line interpolation of its grid; between two samples the
+   trapezoid sees it as straight, blind to a grid vertex between them. A square edge's face is
+   one grid step wide, so the fixed samples alone read it as stairs: as the wheel rolled, A
+   rose only while a sample crossed the face (35-70 N steps of normal force, the area 4.8 % off
+   the exact integral, a corner sinking ~3.5 mm into the tyre before any sample saw it). So each
+   vertex under the arc between samples j and j+1 is made a node of the trapezoid, and what it
+   adds is the sums (area, normal, contact point) over its pieces on the real terrain less the
+   same pieces on the straight line between the two samples' terrain points: exactly nothing
+   where the terrain is straight (flat ground, a constant grade), nothing as the vertex reaches a
+   sample (A is continuous in the hub's position), and on a square edge the exact area within
+   0.3 %. A vertex within KINK_MIN_M (0.05 mm) of that straight line is taken on it, one beyond
+   KINK_FULL_M (0.1 mm) where it is, part way between: smooth and rough ground (99 % of class C's
+   vertices lie within 0.055 mm) stays with the samples and costs nothing, edges, steps, lips and
+   rock faces (centimetres) do not (tests/bike/test_tire_model.py).
 2. Equivalent deflection. A is mapped back to the deflection delta_eff that
-   the same sample set gives on flat ground (a table built once), so on flat
+   the same sample set and rule give on flat ground (a table built once), so on flat
    ground delta_eff is exactly the centre's penetration and the vertical
    stiffness is the tyre's linear k_v.
 3. Direction. The normal is the overlap-weighted mean of the unit vectors
@@ -48,11 +64,15 @@ direction and velocities, computed from the terrain profile every step:
    only if its terrain point lies inside the circle, w_j < sqrt(R^2 - u_j^2). Its two look-ups
    read the terrain within a quarter grid step of x_u (the second one moves along d by w dx_d,
    bounded from the lowest grid point near x_u), so where the highest of the six grid points
-   around x_u lies below the circle's point by a margin (a relative 1e-6, far above rounding),
-   the sample cannot overlap and is skipped: 80-95 % of the 161 on the benchmark ride's rough
-   ground (all of them in the air). Likewise a terrain vertex whose distance from the centre
-   in x and z alone reaches R - (the deepest local deflection so far) cannot deepen it. What
-   is skipped would have added nothing, so the forces are the same to the bit; the sums are
+   around x_u lies below the circle's point by a margin (the straight line between two
+   samples' circle points can dip inside the circle by its sagitta, up to 22 um; twice that), the
+   sample cannot overlap, nor make a straight terrain line overlap with its neighbour, and is
+   skipped: 80-95 % of the 161 on the benchmark ride's rough ground (all of them in the air),
+   its look-ups done later only if a neighbour inside the circle or a vertex needs them.
+   Likewise a terrain vertex whose distance from the centre in x and z alone reaches R - (the
+   deepest local deflection so far) cannot deepen it, and one outside the circle, with its
+   neighbours, between samples that are outside it by that margin, changes no sum. What is
+   skipped would have added nothing, so the forces are the same to the bit; the sums are
    checked against a plain numpy reference in tests/bike/test_tire_model.py.
 
 Forces are applied as `xfrc_applied` on the wheel bodies (force at the hub,
@@ -74,6 +94,15 @@ from forksim.jit import named_indices, njit
 SECTION_RADIUS_M = 0.0305
 #: Carcass (casing structure) stiffness at zero pressure, chosen: ~15 % of the air term at 1.6 bar.
 CARCASS_STIFFNESS_N_M = 15_000.0
+#: The kink rule (module docstring, 1), chosen: a grid vertex within 0.1 mm of the straight line
+#: between the samples either side of it is taken on that line (it would change the overlap area
+#: by at most 0.1 mm x half a 5 mm piece, 0.1 % of the area at the static 4 mm deflection: below
+#: the samples' own error on curved ground), one 0.2 mm off or more where it is, between them part
+#: way. On class C ground 99 % of the grid vertices lie within 0.055 mm of that line (the benchmark
+#: course), so smooth and rough ground are left to the samples; square edges, steps, a drop's lip
+#: and rock faces (centimetres) are not.
+KINK_MIN_M = 5.0e-5
+KINK_FULL_M = 1.0e-4
 #: Bead-seat radius of a 29 in (ETRTO 622) rim.
 BEAD_SEAT_RADIUS_M = 0.311
 
@@ -169,6 +198,19 @@ OUT = named_indices("TyreOut", ("force_x_n", "force_y_n", "force_z_n", "contact_
 N_OUT = len(OUT)
 
 
+def clipped_trapezoid(u: np.ndarray, overlap: np.ndarray) -> np.ndarray:
+    """The overlap area by the kernel's rule (module docstring, 1): the trapezoid over the pieces
+    between neighbouring samples u (increasing), where a piece with one end outside (overlap <= 0)
+    counts only up to where the overlap, linear between its ends, reaches zero. overlap: (..., n)."""
+    da, db = overlap[..., :-1], overlap[..., 1:]
+    half = 0.5 * np.diff(u)
+    both = (da > 0.0) & (db > 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        one = np.where(da > 0.0, da * da / (da - db), db * db / (db - da))
+    piece = np.where(both, da + db, np.where((da > 0.0) | (db > 0.0), one, 0.0)) * half
+    return piece.sum(axis=-1)
+
+
 class TireModel:
     """Precomputed samples, calibration table and packed parameters for the kernel."""
 
@@ -177,16 +219,13 @@ class TireModel:
         R = params.radius_m
         phi_max = math.radians(params.sample_half_angle_deg)
         phi = np.linspace(-phi_max, phi_max, params.samples)
-        dphi = phi[1] - phi[0]
         self.u = R * np.sin(phi)
-        w = R * np.cos(phi) * dphi
-        w[0] *= 0.5
-        w[-1] *= 0.5
-        self.du = w
+        #: the pieces of the trapezoid between neighbouring samples (m)
+        self.du = np.diff(self.u)
         # Flat-ground calibration: overlap area of this sample set vs centre penetration.
         self.table_defl = np.linspace(0.0, 0.5 * R, 4001)
         r = np.sqrt(self.u[None, :] ** 2 + (R - self.table_defl[:, None]) ** 2)
-        self.table_area = np.sum(np.maximum(R - r, 0.0) * self.du[None, :], axis=1)
+        self.table_area = clipped_trapezoid(self.u, R - r)
         self.packed = np.array([
             R, params.vertical_stiffness_n_m, params.vertical_damping_n_s_m, params.rim_deflection_m,
             params.rim_stiffness_n_m, params.friction_mu, params.long_slip_stiffness_per_n,
@@ -207,6 +246,61 @@ def _height(z, dx, x):
         return z[n - 1]
     t = s - i
     return z[i] + t * (z[i + 1] - z[i])
+
+
+@njit(inline="always")
+def _sample_w(z, dx, xu, zu, dxv, dzv):
+    """The terrain's distance w along d below the point (xu, zu) of a sample's chord: two look-ups
+    (the second where the first one's point lies), clamped at 0 (terrain above the centre)."""
+    w = (_height(z, dx, xu) - zu) / dzv
+    w = (_height(z, dx, xu + w * dxv) - zu) / dzv
+    return w if w > 0.0 else 0.0
+
+
+@njit
+def _fill(j, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv):
+    """Sample j's terrain distance and radius, where the early-out skipped it (wbuf[j] < 0; called
+    only then, a call and not inlined: rare, and inlined it slowed every pass of its loops)."""
+    w = _sample_w(z, dx, c[0] + u[j] * fx, c[2] + u[j] * fz, dxv, dzv)
+    wbuf[j] = w
+    rbuf[j] = math.sqrt(u[j] * u[j] + w * w)
+
+
+@njit(inline="always")
+def _node(acc, wt, r, vx, vy, vz):
+    """Add a node of weight wt (its overlap times its share of the trapezoid) at the point v from
+    the centre, r = |v|, to the sums acc = (area, normal x, normal z, moment of the point x, y, z)."""
+    acc[0] += wt
+    inv = wt / max(r, 1e-9)
+    acc[1] -= vx * inv
+    acc[2] -= vz * inv
+    acc[3] += vx * wt
+    acc[4] += vy * wt
+    acc[5] += vz * wt
+
+
+@njit(inline="always")
+def _side(length, d, d_next):
+    """A node's share of the piece of `length` to its neighbour, the node d inside the circle and
+    the neighbour d_next: half the piece, or where the neighbour is outside (d_next <= 0), half the
+    part up to where the overlap, linear between them, reaches zero."""
+    if d_next > 0.0:
+        return 0.5 * length
+    return 0.5 * length * d / (d - d_next)
+
+
+@njit(inline="always")
+def _kinked(w, w_straight):
+    """A vertex's distance w along d as the kink rule takes it (module docstring, 1): on the
+    straight line w_straight where it departs from it by less than KINK_MIN_M, where it is beyond
+    KINK_FULL_M, and part way in between."""
+    e = w - w_straight
+    ae = abs(e)
+    if ae <= KINK_MIN_M:
+        return w_straight
+    if ae >= KINK_FULL_M:
+        return w
+    return w_straight + e * (ae - KINK_MIN_M) / (KINK_FULL_M - KINK_MIN_M)
 
 
 @njit(inline="always")
@@ -257,29 +351,42 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
     fx = dyv * a[2] - dzv * a[1]
     fy = dzv * a[0] - dxv * a[2]
     fz = dxv * a[1] - dyv * a[0]
-    area = 0.0
-    sx = 0.0
-    sz = 0.0
-    wsum = 0.0
-    px = 0.0
-    py = 0.0
-    pz = 0.0
     dmax = 0.0           # the local deflection: the deepest terrain point's radial overlap
     rx = 0.0             # ... and the unit vector from it to the centre
     ry = 0.0
     rz = 0.0
+    acc = np.zeros(6)    # the overlap sums: area, normal (x, z), moment of the contact point (x, y, z)
+    n_u = u.shape[0]
+    rr = R * R
+    umax = u[n_u - 1]
+    # How far the straight line between two neighbouring samples' circle points can dip inside the
+    # circle (its sagitta, |b''| du^2 / 8 with b(u) = sqrt(R^2 - u^2), largest over the arc's last
+    # interval), doubled: a sample farther than this outside the circle cannot, with its
+    # neighbour, make a straight terrain chord overlap (the kink corrections below).
+    b_end = math.sqrt(rr - umax * umax)
+    sag = 0.25 * rr / (b_end * b_end * b_end) * du[n_u - 2] * du[n_u - 2]
+    # Each sample's terrain distance w along d and its point's distance r from the centre; w = -1
+    # where skipped (the point then lies more than `sag` outside the circle). j_in_lo..j_in_hi:
+    # the samples inside the circle; j_near_lo..j_near_hi: those within `sag` of it or inside.
+    wbuf = np.empty(n_u)
+    rbuf = np.empty(n_u)
+    j_in_lo = n_u
+    j_in_hi = -1
+    j_near_lo = n_u
+    j_near_hi = -1
     # An exact early-out (module docstring, 6): a sample whose tyre-circle point lies above every
-    # terrain height its two look-ups can reach overlaps nothing and adds nothing, so it is skipped
-    # on a bound from the grid points around it, without its divisions, look-ups and root.
+    # terrain height its two look-ups can reach (by `sag` more) is outside the circle and not near
+    # it, so it is skipped on a bound from the grid points around it, without its divisions,
+    # look-ups and root.
     n_z = z.shape[0]
     inv_dx = 1.0 / dx
     adzv = -dzv
     adxv = abs(dxv)
     may_skip = adzv > 0.5
     depth2 = adzv * adzv * (1.0 + 1e-6)   # (the circle's depth below the centre along d)^2, per R^2 - u^2
-    rr = R * R
+    margin = adzv * sag
     shift_max = 0.25 * dx * adzv
-    for j in range(u.shape[0]):
+    for j in range(n_u):
         uj = u[j]
         xu = c[0] + uj * fx
         zu = c[2] + uj * fz
@@ -291,72 +398,206 @@ def wheel_force(c, a, vc, om, z, dx, u, du, table_area, table_defl, P, dt, slip_
                 for q in range(g - 1, g + 4):   # max/min, not if/elif: no branch to mispredict
                     hi = max(hi, z[q])
                     lo = min(lo, z[q])
-                gap = zu - hi
+                gap = zu - hi - margin
                 if gap > 0.0 and gap * gap >= depth2 * (rr - uj * uj) and (zu - lo) * adxv <= shift_max:
+                    wbuf[j] = -1.0
                     continue
-        w = (_height(z, dx, xu) - zu) / dzv
-        w = (_height(z, dx, xu + w * dxv) - zu) / dzv
-        if w < 0.0:
-            w = 0.0
+        w = _sample_w(z, dx, xu, zu, dxv, dzv)
+        wbuf[j] = w
         r = math.sqrt(uj * uj + w * w)
+        rbuf[j] = r
+        ws = w - sag
+        if ws < 0.0 or ws * ws + uj * uj < rr:
+            j_near_lo = min(j_near_lo, j)
+            j_near_hi = max(j_near_hi, j)
         dl = R - r
         if dl > 0.0:
-            wt = dl * du[j]
-            area += wt
-            # vector from the centre to the terrain point: uj f + w d
-            vx = uj * fx + w * dxv
-            vy = uj * fy + w * dyv
-            vz = uj * fz + w * dzv
-            inv = wt / max(r, 1e-9)
-            sx -= vx * inv
-            sz -= vz * inv
+            j_in_lo = min(j_in_lo, j)
+            j_in_hi = max(j_in_hi, j)
             if dl > dmax:
-                dmax, rx, ry, rz = _deepest(dl, r, vx, vy, vz)
-            wsum += wt
-            px += vx * wt
-            py += vy * wt
-            pz += vz * wt
-    if area > 0.0 and abs(a[1]) > 1e-6:
-        # The terrain's vertices (its grid points; a square edge's corner is one): on a convex
-        # corner the nearest terrain point is the vertex itself, which the fixed samples straddle
-        # (module docstring, 4), so the local deflection is also taken at every vertex under the
-        # sampled arc, where the ridge line z = z[i] at x = x_i crosses the wheel plane.
-        umax = u[u.shape[0] - 1]
+                dmax, rx, ry, rz = _deepest(dl, r, uj * fx + w * dxv, uj * fy + w * dyv, uj * fz + w * dzv)
+    # The samples' trapezoid (module docstring, 1): each sample inside the circle weighs half of
+    # each piece to its neighbours, or where the neighbour is outside, only up to where the
+    # overlap, linear between them, reaches zero.
+    for j in range(j_in_lo, j_in_hi + 1):
+        if wbuf[j] < 0.0:
+            continue
+        r = rbuf[j]
+        dl = R - r
+        if dl <= 0.0:
+            continue
+        wt = 0.0
+        if j > 0:
+            if wbuf[j - 1] < 0.0:
+                _fill(j - 1, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+            wt += _side(du[j - 1], dl, R - rbuf[j - 1])
+        if j < n_u - 1:
+            if wbuf[j + 1] < 0.0:
+                _fill(j + 1, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+            wt += _side(du[j], dl, R - rbuf[j + 1])
+        uj = u[j]
+        w = wbuf[j]
+        _node(acc, wt * dl, r, uj * fx + w * dxv, uj * fy + w * dyv, uj * fz + w * dzv)
+    if abs(a[1]) > 1e-6:
+        # The terrain's vertices (its grid points; a square edge's corners are two), where each
+        # one's ridge line z = z[i] at x = x_i crosses the wheel plane, at (uu, ww) in the plane.
+        # (1) The local deflection: on a convex corner the nearest terrain point is the vertex
+        # itself, which the fixed samples straddle (module docstring, 4).
+        # (2) The kinks (module docstring, 1): a vertex between samples j and j+1 is a node of the
+        # trapezoid; what it changes is the sums on the real terrain less those on the straight
+        # line between the two samples' points (the same nodes on it): nothing where the terrain
+        # is straight, nothing as the vertex reaches a sample. A vertex within KINK_MIN_M of the
+        # straight line is taken on it (smooth ground is left to the samples), one beyond
+        # KINK_FULL_M where it is, and in between, part way (so nothing jumps).
+        inv_a1 = 1.0 / a[1]
+        kx = fx - fy * a[0] * inv_a1        # uu = f . v with the plane's vy substituted
+        kz = fz - fy * a[2] * inv_a1
+        ex = dxv - dyv * a[0] * inv_a1      # ww = d . v likewise
+        ez = dzv - dyv * a[2] * inv_a1
         i_lo = max(0, int((c[0] - R) / dx))
-        i_hi = min(z.shape[0] - 1, int((c[0] + R) / dx) + 1)
+        i_hi = min(n_z - 1, int((c[0] + R) / dx) + 1)
         # exact early-out: a vertex whose distance from the centre in x and z alone is already at
         # least R - dmax (plus a nanometre) cannot deepen dmax
         reach = R - dmax + 1e-9
         reach2 = reach * reach
+        jv = 0
+        # the vertices between samples j_near_lo - 1 and j_near_hi + 1 (an interval with a sample
+        # inside or near the circle), none if no sample is near
+        u_near_lo = u[max(j_near_lo - 1, 0)] if j_near_hi >= 0 else 1.0
+        u_near_hi = u[min(j_near_hi + 1, n_u - 1)] if j_near_hi >= 0 else -1.0
+        # A vertex can change the sums only if it or a neighbour may be inside the circle (its
+        # x-z distance from the centre, |v| >= it, less than R), or a sample of its interval is
+        # inside or near the circle: first the span of such vertices, in a tight loop.
+        i_first = i_hi + 1
+        i_last = i_lo - 1
         for i in range(i_lo, i_hi + 1):
             vx = i * dx - c[0]
             vz = z[i] - c[2]
-            if vx * vx + vz * vz >= reach2:
-                continue
-            vy = -(a[0] * vx + a[2] * vz) / a[1]
-            uu = vx * fx + vy * fy + vz * fz
-            ww = vx * dxv + vy * dyv + vz * dzv
+            uu = vx * kx + vz * kz
+            if vx * vx + vz * vz < rr or u_near_lo <= uu < u_near_hi:
+                i_first = min(i_first, i)
+                i_last = max(i_last, i)
+        q_lo = i_lo                       # the vertices that can be neighbours
+        q_hi = i_hi
+        i_lo = max(i_lo, i_first - 1)     # those beyond the span and its neighbours change nothing
+        i_hi = min(i_hi, i_last + 1)
+        vx = i_lo * dx - c[0]
+        vz = z[i_lo] - c[2]
+        in_cur = vx * vx + vz * vz < rr
+        in_prev = False                   # (vertex i_lo - 1, outside the span, is outside the circle)
+        for i in range(i_lo, i_hi + 1):
+            in_next = False
+            if i + 1 <= i_hi:
+                vx = (i + 1) * dx - c[0]
+                vz = z[i + 1] - c[2]
+                in_next = vx * vx + vz * vz < rr
+            near_in = in_prev or in_cur or in_next
+            was_in = in_cur
+            in_prev = in_cur
+            in_cur = in_next
+            vx = i * dx - c[0]
+            vz = z[i] - c[2]
+            uu = vx * kx + vz * kz
+            if not near_in and not u_near_lo <= uu < u_near_hi:
+                continue    # exact early-out: every node near it outside the circle, real or straight
+            ww = vx * ex + vz * ez
             if ww <= 0.0 or abs(uu) > umax:
                 continue
-            r = math.sqrt(vx * vx + vy * vy + vz * vz)
-            dl = R - r
-            if dl > dmax:
-                dmax, rx, ry, rz = _deepest(dl, r, vx, vy, vz)
-                reach = R - dmax + 1e-9
-                reach2 = reach * reach
+            if was_in:
+                rxz2 = vx * vx + vz * vz
+                if rxz2 < reach2:
+                    vy = -(a[0] * vx + a[2] * vz) * inv_a1
+                    r = math.sqrt(rxz2 + vy * vy)
+                    dl = R - r
+                    if dl > dmax:
+                        dmax, rx, ry, rz = _deepest(dl, r, vx, vy, vz)
+                        reach = R - dmax + 1e-9
+                        reach2 = reach * reach
+            if abs(uu) >= umax:
+                continue
+            while jv < n_u - 2 and u[jv + 1] <= uu:
+                jv += 1
+            while jv > 0 and u[jv] > uu:
+                jv -= 1
+            if wbuf[jv] < 0.0:
+                _fill(jv, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+            if wbuf[jv + 1] < 0.0:
+                _fill(jv + 1, wbuf, rbuf, u, z, dx, c, fx, fz, dxv, dzv)
+            ua = u[jv]
+            ub = u[jv + 1]
+            wa = wbuf[jv]
+            wb = wbuf[jv + 1]
+            slope = (wb - wa) / (ub - ua)
+            wl = wa + (uu - ua) * slope           # the straight line's point at the vertex
+            wk = _kinked(ww, wl)
+            # its neighbours: the interval's samples, or the vertex before or after it where that
+            # one lies nearer in the same interval (on either side: leaned and yawed, a steep
+            # face's two corners can cross the plane in either order), each (u, w, straight w)
+            lo_u = ua
+            hi_u = ub
+            lo_w = wa
+            hi_w = wb
+            lo_l = wa
+            hi_l = wb
+            for q in (i - 1, i + 1):
+                if q_lo <= q <= q_hi:
+                    qx = q * dx - c[0]
+                    qz = z[q] - c[2]
+                    wq = qx * ex + qz * ez
+                    if wq > 0.0:
+                        un = qx * kx + qz * kz
+                        if lo_u < un < uu:
+                            lo_u = un
+                            lo_l = wa + (un - ua) * slope
+                            lo_w = _kinked(wq, lo_l)
+                        elif uu < un < hi_u:
+                            hi_u = un
+                            hi_l = wa + (un - ua) * slope
+                            hi_w = _kinked(wq, hi_l)
+            if wk == wl and lo_w == lo_l and hi_w == hi_l:
+                continue    # exact early-out: it and its neighbours on the straight line: nothing changes
+            rv = math.sqrt(uu * uu + wk * wk)
+            rl = math.sqrt(uu * uu + wl * wl)
+            dk = R - rv
+            dkl = R - rl
+            r_lo = rbuf[jv] if lo_u == ua else math.sqrt(lo_u * lo_u + lo_w * lo_w)
+            r_hi = rbuf[jv + 1] if hi_u == ub else math.sqrt(hi_u * hi_u + hi_w * hi_w)
+            d_lo = R - r_lo
+            d_hi = R - r_hi
+            d_lo_l = d_lo if lo_w == lo_l else R - math.sqrt(lo_u * lo_u + lo_l * lo_l)
+            d_hi_l = d_hi if hi_w == hi_l else R - math.sqrt(hi_u * hi_u + hi_l * hi_l)
+            # the vertex's own node, real less straight
+            if dk > 0.0:
+                wt = _side(uu - lo_u, dk, d_lo) + _side(hi_u - uu, dk, d_hi)
+                _node(acc, wt * dk, rv, uu * fx + wk * dxv, uu * fy + wk * dyv, uu * fz + wk * dzv)
+            if dkl > 0.0:
+                wt = _side(uu - lo_u, dkl, d_lo_l) + _side(hi_u - uu, dkl, d_hi_l)
+                _node(acc, -wt * dkl, rl, uu * fx + wl * dxv, uu * fy + wl * dyv, uu * fz + wl * dzv)
+            # a neighbouring sample's share of the piece to it, real less straight
+            if lo_u == ua and d_lo > 0.0:
+                wt = _side(uu - ua, d_lo, dk) - _side(uu - ua, d_lo, dkl)
+                if wt != 0.0:
+                    _node(acc, wt * d_lo, r_lo, ua * fx + wa * dxv, ua * fy + wa * dyv, ua * fz + wa * dzv)
+            if hi_u == ub and d_hi > 0.0:
+                wt = _side(ub - uu, d_hi, dk) - _side(ub - uu, d_hi, dkl)
+                if wt != 0.0:
+                    _node(acc, wt * d_hi, r_hi, ub * fx + wb * dxv, ub * fy + wb * dyv, ub * fz + wb * dzv)
+    area = acc[0]
+    sx = acc[1]
+    sz = acc[2]
     for k in range(N_OUT):
         out[k] = 0.0
-    if area <= 0.0:
+    nn = math.sqrt(sx * sx + sz * sz)
+    if area <= 0.0 or nn <= 0.0:
         # Airborne: slip forces relax to zero.
         slip_state[0] = 0.0
         slip_state[1] = 0.0
         return 0.0, 0.0, 0.0
-    nn = math.sqrt(sx * sx + sz * sz)
     nx = sx / nn
     nz = sz / nn
-    px /= wsum
-    py /= wsum
-    pz /= wsum
+    px = acc[3] / area
+    py = acc[4] / area
+    pz = acc[5] / area
     defl = _invert_area(area, table_area, table_defl)
     # Normal force: the casing (linear tyre + damping on the centre's approach rate); the rim
     # strikes where the local deflection passes the clearance (module docstring, 4).
