@@ -13,6 +13,7 @@
 - a file that exists, unless the verb was given --overwrite (`replace`): a file the user had is
   never replaced by accident. A folder output (--plot DIR, --out DIR) holds the verb's own
   named figures and reports, which each run writes again;
+- a folder named like a file (x.png, as a user meaning a file would give it): usage, exit 2;
 - a folder that cannot be written (probed by creating and removing a temporary file,
   which also catches read-only mounts and /proc, where permission bits say nothing for root).
 
@@ -123,13 +124,34 @@ def _one_of(suffixes: tuple[str, ...]) -> str:
     return suffixes[0] if len(suffixes) == 1 else f"one of {', '.join(suffixes)}"
 
 
+#: The suffixes of the files forksim writes or reads (besides the figure types matplotlib writes,
+#: `figure_formats`): a folder output named with one (--plot x.png) is a file meant, and refused.
+FILE_SUFFIXES = (".mcap", ".csv", ".json", ".toml", ".sst", ".mp4", ".html", ".md", ".xml", ".mjb",
+                 ".npz", ".txt", ".py")
+
+
+def file_suffix(name: str | os.PathLike) -> str | None:
+    """The suffix of `name` (case kept) when it is one of a file forksim writes or reads, else None."""
+    suffix = pathlib.Path(name).suffix
+    if not suffix:          # most folders: no need to ask matplotlib
+        return None
+    known = FILE_SUFFIXES + tuple("." + f for f in figure_formats())
+    return suffix if suffix.lower() in known else None
+
+
 def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
                files: Iterable[str] = (), flag: str | None = None, create: bool = True) -> pathlib.Path:
     """A folder the verb writes `files` into, checked (module docstring); it exists after, unless
-    not `create` (a dry run: checked the same way, nothing made)."""
+    not `create` (a dry run: checked the same way, nothing made). A folder named like a file
+    (`file_suffix`: --plot x.png) is usage (UsageError, exit 2), before anything is made."""
     if str(path) == "":
         raise UsageError(EMPTY_VALUE, flag)
     d = pathlib.Path(path)
+    suffix = file_suffix(d)
+    if suffix:
+        stem = d.name[:-len(suffix)] or "out"
+        raise UsageError(f"'{path}': a folder's name does not end in a file's suffix ({suffix}); "
+                         f"give a folder (e.g. {d.with_name(stem)})", flag)
     shown = f"{flag} {d}" if flag else str(d)
     srcs = _inputs(inputs)
     for src in srcs:

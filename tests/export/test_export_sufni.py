@@ -59,10 +59,15 @@ def test_export_is_byte_identical(exported, default_ride_log, tmp_path):
 
 def test_export_prints_the_setup_and_what_the_counts_are(default_ride_log, tmp_path, capsys):
     assert cli(["export", "sufni", str(default_ride_log), "-o", str(tmp_path / "ride.sst")]) == 0
-    out = capsys.readouterr().out
+    cap = capsys.readouterr()
     for text in ("sensor length", "resolution", "12 bits", "head angle", "65.5", "fork stroke", "120 mm",
-                 "AXIAL fork travel", "VERTICAL WHEEL travel", "head angle 90", "upper-case .SST"):
-        assert text in out
+                 "AXIAL fork travel", "VERTICAL WHEEL travel", "head angle 90"):
+        assert text in cap.out
+    # the lower-case name is written (an SST file all the same) and warned of, once, on stderr
+    assert [line for line in cap.err.splitlines() if line] == [
+        f"forksim export: warning: {tmp_path / 'ride.sst'}: Sufni lists only files ending in upper-case "
+        ".SST (e.g. 00001.SST); rename it before importing it there"]
+    assert sst.read(tmp_path / "ride.sst").samples > 0
 
 
 def test_sufni_shows_vertical_travel_with_the_bikes_head_angle():

@@ -8,6 +8,7 @@ import sys
 import forksim.log
 from forksim import outputs
 from forksim.cli.common import Parser, integer, number
+from forksim.errors import ParameterError
 from forksim.export.sst import START_UNIX_S_MAX
 from forksim.export.sufni import SENSOR_LENGTH_MAX_MM, SENSOR_LENGTH_WHY
 
@@ -36,7 +37,12 @@ def main(argv: list[str]) -> int:
     from forksim.export import sufni as _sufni
 
     log = forksim.log.read(args.log)
-    out = _sufni.export_log(log, args.out, sensor_length_mm=args.sensor_length_mm, start_unix_s=args.start_unix_s)
+    try:
+        out = _sufni.export_log(log, args.out, sensor_length_mm=args.sensor_length_mm,
+                                start_unix_s=args.start_unix_s)
+    except _sufni.SensorTooShort as e:   # the flag's value against the log: run time, exit 1
+        raise ParameterError(f"--sensor-length-mm {args.sensor_length_mm:g}: {e.problem} "
+                             f"({args.log})") from None
     if args.json:
         print(json.dumps({"sst": str(out.path), "samples": out.samples, "sample_rate_hz": out.rate_hz,
                           "start_unix_s": out.start_unix_s, "clamped_low": out.clamped_low,
@@ -46,9 +52,14 @@ def main(argv: list[str]) -> int:
               f"rear channel absent)")
         for line in _sufni.setup_lines(out.setup):
             print(line)
-        if not out.path.name.endswith(_sufni.SUFNI_SUFFIX):
-            print(f"note: Sufni lists only files ending in upper-case {_sufni.SUFNI_SUFFIX} (e.g. 00001.SST): "
-                  "rename it before importing")
+    # a lower-case .sst is still an SST file (replay --against reads it): written, and said once
+    if not out.path.name.endswith(_sufni.SUFNI_SUFFIX):
+        print(f"forksim export: warning: {out.path}: Sufni lists only files ending in upper-case "
+              f"{_sufni.SUFNI_SUFFIX} (e.g. 00001.SST); rename it before importing it there", file=sys.stderr)
+    if out.setup.head_angle_unknown:
+        print(f"forksim export: warning: {args.log}: the head angle is unknown, {out.setup.head_angle_unknown}; "
+              f"{out.path} holds the travel, which needs none (enter head angle 90 deg in Sufni to see "
+              f"it as forksim logs it)", file=sys.stderr)
     from forksim.replay import logged
 
     if not logged.complete(log):     # the file holds what was simulated: written, exit 0, but said

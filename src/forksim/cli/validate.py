@@ -47,6 +47,17 @@ def _speeds(text: str):
     return speeds
 
 
+def _sweep_speeds(text: str):
+    """--speeds-m-s as an argparse type: `_speeds`, at least one (the sweep is over them; only the
+    push test may be given none)."""
+    import argparse
+
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected at least one speed ('start:stop:step' or "
+                                         f"'v1,v2,...' in m/s), got {text!r}")
+    return _speeds(text)
+
+
 def _hold(items: list[str]) -> dict[str, float]:
     out = {}
     for it in items:
@@ -80,7 +91,7 @@ def main(argv: list[str]) -> int:
     p = sub.add_parser("bicycle", help="lean/steer eigenvalues vs speed, weave/capsize speeds, push test")
     p.add_argument("--model", default=None,
                    help="MJCF scene with a floor (default: models/benchmark/scene.xml)")
-    p.add_argument("--speeds-m-s", "--speeds", dest="speeds", type=_speeds, default="0:10:0.25",
+    p.add_argument("--speeds-m-s", "--speeds", dest="speeds", type=_sweep_speeds, default="0:10:0.25",
                    help="'start:stop:step' or 'v1,v2,...' in m/s (default 0:10:0.25)")
     p.add_argument("--method", action="append", choices=sorted(br.METHODS),
                    help="linearization(s) to run (default: both)")

@@ -45,7 +45,11 @@ def plot_fig9(run, path: str | pathlib.Path, title: str = "") -> pathlib.Path:
     vv, c = equivalent_damping(run)
     ax[2].plot(vv, c, ".", ms=2)
     ax[2].set(xlabel="x_m' [m/s]", ylabel="F_m / x_m' [N s/m]", title="(c) equivalent damping")
-    ax[2].set_ylim(np.percentile(c, 1) - 100, np.percentile(c, 99) + 100)
+    if c.size:
+        ax[2].set_ylim(np.percentile(c, 1) - 100, np.percentile(c, 99) + 100)
+    else:   # a run too short for the piston to move (--cycles 1e-4: one sample at rest)
+        ax[2].text(0.5, 0.5, "n/a: the piston never moved", ha="center", va="center",
+                   transform=ax[2].transAxes)
     for a in ax:
         a.grid(alpha=0.3)
     if title:

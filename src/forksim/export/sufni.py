@@ -49,8 +49,12 @@ class SufniSetup:
 
     sensor_length_mm: float
     resolution_bits: int
-    head_angle_deg: float
+    #: None when the log holds no model to read it from (a recovered log whose model.mjb attachment
+    #: was skipped): the counts do not need it, only the setup the user enters does
+    head_angle_deg: float | None
     fork_stroke_mm: float
+    #: why the head angle is unknown (None when it is known)
+    head_angle_unknown: str | None = None
 
     @property
     def mm_per_count(self) -> float:
@@ -88,6 +92,18 @@ def check_setup(sensor_length_mm: float, resolution_bits: int, head_angle_deg: f
         raise ParameterError(f"head angle must be in (0, 90] deg, got {head_angle_deg}")
 
 
+def no_model(log) -> str | None:
+    """Why the log holds no model to read the head angle from, or None when it holds one."""
+    from forksim.log.writer import MODEL_ATTACHMENT
+
+    if MODEL_ATTACHMENT in log.attachments:
+        return None
+    from forksim.log.recover import lost_attachments
+
+    why = lost_attachments(log)
+    return f"no {MODEL_ATTACHMENT} attachment to read it from" + (f" ({why})" if why else "")
+
+
 def head_angle_deg(log) -> float:
     """The bike's head angle from the logged model: the fork joint's axis above horizontal at the
     model's reference pose."""
@@ -96,12 +112,9 @@ def head_angle_deg(log) -> float:
     from forksim.bike.logscene import model_from_bytes
     from forksim.log.writer import MODEL_ATTACHMENT
 
-    if MODEL_ATTACHMENT not in log.attachments:
-        from forksim.log.recover import lost_attachments
-
-        why = lost_attachments(log)
-        raise LogError(f"{log.path}: no {MODEL_ATTACHMENT} attachment to read the head angle from"
-                       + (f" ({why})" if why else ""))
+    missing = no_model(log)
+    if missing:
+        raise LogError(f"{log.path}: the head angle is unknown: {missing}")
     model = model_from_bytes(log.attachments[MODEL_ATTACHMENT])
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
@@ -112,8 +125,21 @@ def head_angle_deg(log) -> float:
     return math.degrees(math.atan2(abs(ax[2]), math.hypot(ax[0], ax[1])))
 
 
+class SensorTooShort(ParameterError):
+    """A sensor length shorter than the logged fork's stroke: every sample past it would be clamped
+    to the top count. Fields: the sensor's length and the fork's stroke, in mm."""
+
+    def __init__(self, source: str, sensor_length_mm: float, stroke_mm: float):
+        self.sensor_length_mm, self.stroke_mm = sensor_length_mm, stroke_mm
+        super().__init__(source=source, problem=f"a {sensor_length_mm:g} mm sensor is shorter than the "
+                                                f"logged fork's {stroke_mm:g} mm travel (every sample past "
+                                                f"it would be clamped); give at least {stroke_mm:g} mm")
+
+
 def bike_setup(log, *, sensor_length_mm: float | None = None, resolution_bits: int = RESOLUTION_BITS) -> SufniSetup:
-    """The Sufni setup of the logged bike: head angle from the model, stroke from the ride config."""
+    """The Sufni setup of the logged bike: head angle from the model (None, with the reason, when
+    the log holds none), stroke from the ride config. A sensor shorter than the stroke is refused
+    (SensorTooShort)."""
     cfg = log.config() or {}
     if not isinstance(cfg.get("travel_m"), (int, float)):
         raise LogError(f"{log.path}: no travel_m in the ride configuration (the fork's stroke)")
@@ -121,8 +147,12 @@ def bike_setup(log, *, sensor_length_mm: float | None = None, resolution_bits: i
     if sensor_length_mm is None:
         sensor_length_mm = (math.floor(stroke_mm / SENSOR_LENGTH_STEP_MM + 1e-9) + 1) * SENSOR_LENGTH_STEP_MM
     check_setup(sensor_length_mm, resolution_bits)
+    if sensor_length_mm < stroke_mm:
+        raise SensorTooShort(str(log.path), float(sensor_length_mm), stroke_mm)
+    missing = no_model(log)
     return SufniSetup(sensor_length_mm=float(sensor_length_mm), resolution_bits=int(resolution_bits),
-                      head_angle_deg=round(head_angle_deg(log), 2), fork_stroke_mm=stroke_mm)
+                      head_angle_deg=None if missing else round(head_angle_deg(log), 2),
+                      fork_stroke_mm=stroke_mm, head_angle_unknown=missing)
 
 
 @dataclass(frozen=True)
@@ -175,12 +205,21 @@ def export_log(log, out_path, *, sensor_length_mm: float | None = None, start_un
 
 def setup_lines(setup: SufniSetup) -> list[str]:
     """The setup as a Sufni user enters it, and what the counts mean, for `forksim export`."""
-    proj = math.sin(math.radians(setup.head_angle_deg))
-    return [
+    lines = [
         "Sufni setup (front: linear fork sensor):",
         f"  sensor length      {setup.sensor_length_mm:g} mm",
         f"  resolution         {setup.resolution_bits} bits ({setup.mm_per_count:.4f} mm per count)",
         f"  fork stroke        {setup.fork_stroke_mm:g} mm",
+    ]
+    if setup.head_angle_deg is None:
+        return lines + [
+            "  head angle         unknown (the log holds no model of the bike)",
+            "The counts are AXIAL fork travel (the stanchion's slide, as forksim logs it).",
+            "Sufni shows VERTICAL WHEEL travel = axial x sin(head angle): enter head angle 90 deg to see "
+            "the axial travel forksim reports.",
+        ]
+    proj = math.sin(math.radians(setup.head_angle_deg))
+    return lines + [
         f"  head angle         {setup.head_angle_deg:g} deg (this bike)",
         "The counts are AXIAL fork travel (the stanchion's slide, as forksim logs it).",
         f"Sufni shows VERTICAL WHEEL travel = axial x sin(head angle): with {setup.head_angle_deg:g} deg, "
