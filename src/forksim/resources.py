@@ -9,6 +9,11 @@ and an editable checkout finds the same folders. Everything is found through
     resources.model_xml("bike")            # .../forksim/data/models/bike/bike.xml
     resources.preset_path("terrains", "square-edges")
     resources.preset_names("scenarios")
+    resources.shipped("models/benchmark/scene.xml")   # that path, or the shipped file it names
+
+`shipped` is the one rule for a path a user types: a relative path that does not exist but names
+a shipped file by its repository path (models/..., terrains/..., sweeps/..., scenarios/...,
+tuned/...) is that shipped file, so the README's examples run from any folder.
 """
 
 from __future__ import annotations
@@ -52,3 +57,15 @@ def preset_path(kind: str, name: str) -> pathlib.Path | None:
     """The TOML preset `name` of a kind, or None when there is none of that name."""
     path = folder(kind) / f"{name}.toml"
     return path if path.is_file() else None
+
+
+def shipped(path: str | pathlib.Path) -> pathlib.Path:
+    """`path`, unless it is relative, names nothing and starts with a resource folder (KINDS):
+    then the shipped file (or folder) of that repository path, when there is one. A file of the
+    user's of that name always wins; `..` never leaves the resource folder."""
+    p = pathlib.Path(path)
+    parts = p.parts
+    if p.is_absolute() or not parts or parts[0] not in KINDS or ".." in parts or p.exists():
+        return p
+    candidate = folder(parts[0]).joinpath(*parts[1:])
+    return candidate if candidate.exists() else p

@@ -86,6 +86,15 @@ def not_empty(text: str) -> str:
     return text
 
 
+def input_path(text: str) -> str:
+    """The type of every flag that names an input file which may be a shipped one (a model, a
+    terrain, a sweep, a scenario, a params set): `not_empty`, then forksim.resources.shipped (a
+    relative path that names nothing here but names a shipped file is that file)."""
+    from forksim import resources
+
+    return str(resources.shipped(not_empty(text)))
+
+
 def _not_empty(kwargs: dict) -> dict:
     """add_argument's keywords, with `not_empty` as the type of a flag that stores its text as given."""
     if kwargs.get("type") is None and kwargs.get("action", "store") in ("store", "append"):

@@ -6,7 +6,7 @@ import json
 import os
 import sys
 
-from forksim.cli.common import Parser, check_fork, exclusive, integer, resolving, workers
+from forksim.cli.common import Parser, check_fork, exclusive, input_path, integer, resolving, workers
 from forksim.errors import ForksimError, UsageError
 
 #: Most seeds per scenario, chosen: 100 seeds x 10 scenarios x 7 dampers are 7000 rides, hours on a
@@ -28,7 +28,7 @@ def _parser() -> Parser:
                     help="parallel ride processes, up to 4 per core (default: all cores, os.cpu_count())")
     ap.add_argument("--dask", metavar="ADDRESS", default=None,
                     help="run the rides on a Dask cluster (scheduler address, e.g. tcp://host:8786)")
-    ap.add_argument("--scenario", action="append", default=[], metavar="NAME_OR_FILE",
+    ap.add_argument("--scenario", action="append", default=[], type=input_path, metavar="NAME_OR_FILE",
                     help="run only this scenario, a shipped name or a scenario .toml (repeatable); see --list")
     ap.add_argument("--damper", action="append", default=[], metavar="NAME",
                     help=f"run only this damper (repeatable; default {', '.join(DAMPERS)}); "

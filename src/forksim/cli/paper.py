@@ -16,7 +16,7 @@ from forksim.damper.paper import CSV_COLUMNS, PaperScenario, headline, run_paper
 from forksim.damper.params import get_params_set, load_params
 from forksim.damper.plot import plot_fig9
 from forksim import outputs
-from forksim.cli.common import Parser, flag_type
+from forksim.cli.common import Parser, flag_type, input_path
 from forksim.errors import ParameterError, UsageError
 
 
@@ -51,7 +51,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--reading", choices=("lag", "onset"), default="lag",
                     help="which reading of the paper's 0.05 s delay the headline compares, and (without "
                          "--params) which set runs: lag -> paper, onset -> paper-onset (default lag)")
-    ap.add_argument("--params", metavar="FILE", help="damper params TOML (default: the set of --reading)")
+    ap.add_argument("--params", metavar="FILE", type=input_path, help="damper params TOML (default: the set of --reading)")
     ap.add_argument("--model", choices=("literal", "cavitation"), default="literal",
                     help="the paper's literal oil model, or oil floored near its vapour pressure")
     ap.add_argument("--integrator", choices=("fast", "reference"), default="fast")

@@ -7,7 +7,7 @@ import json
 import pathlib
 import re
 
-from forksim.cli.common import Parser, check_fork, flag_type, resolving
+from forksim.cli.common import Parser, check_fork, flag_type, input_path, resolving
 from forksim.errors import ForksimError, UsageError
 
 
@@ -20,12 +20,12 @@ def _parser():
         return flag_type(RideConfig, field, scale=scale)
 
     ap = Parser(prog="forksim ride", description=__doc__)
-    ap.add_argument("--terrain", default=d.terrain, help=f"preset name or .toml path (default {d.terrain})")
+    ap.add_argument("--terrain", default=d.terrain, type=input_path, help=f"preset name or .toml path (default {d.terrain})")
     ap.add_argument("--fork", default=d.fork,
                     help="damper: auto, auto-onset, auto-noqr, rigid, linear, two-stage, lockout, electronic, "
                          "a shipped tuned set (<damper>-tuned, e.g. linear-tuned: forksim compare --tuned) or "
                          f"package.module:Class (default {d.fork})")
-    ap.add_argument("--params", default=None, help="damper params TOML (not with a tuned set, which brings its own)")
+    ap.add_argument("--params", default=None, type=input_path, help="damper params TOML (not with a tuned set, which brings its own)")
     ap.add_argument("--duration-s", type=bounded("duration_s"), default=d.duration_s,
                     help=f"simulated time (default {d.duration_s:g})")
     ap.add_argument("--speed-m-s", type=bounded("speed_m_s"), default=d.speed_m_s,

@@ -6,7 +6,7 @@ import json
 import pathlib
 
 from forksim import outputs
-from forksim.cli.common import Parser, workers
+from forksim.cli.common import Parser, input_path, workers
 
 
 #: The files a sweep writes in its output folder (checked against the spec before it runs).
@@ -15,7 +15,7 @@ SWEEP_FILES = ("cases.csv", "cases.parquet", "designs.csv", "designs.parquet", "
 
 def main(argv: list[str]) -> int:
     ap = Parser(prog="forksim sweep", description=__doc__)
-    ap.add_argument("spec", help="sweep spec TOML (see docs/sweep.md and sweeps/*.toml)")
+    ap.add_argument("spec", type=input_path, help="sweep spec TOML (see docs/sweep.md and sweeps/*.toml)")
     ap.add_argument("--out", default=None, help="output folder (default: logs/sweeps/<sweep name>)")
     ap.add_argument("--cache", default=None, help="case cache folder (default: <out>/cache)")
     ap.add_argument("--workers", type=workers(), default=1,

@@ -9,7 +9,7 @@ import numpy as np
 
 from forksim import outputs, resources
 from forksim import terrain as T
-from forksim.cli.common import Parser, integer, resolving
+from forksim.cli.common import Parser, input_path, integer, resolving
 
 
 def summary(t: T.Terrain) -> dict:
@@ -32,7 +32,7 @@ def summary(t: T.Terrain) -> dict:
 
 def main(argv: list[str]) -> int:
     ap = Parser(prog="forksim terrain", description=__doc__)
-    ap.add_argument("preset", nargs="?", help=f"preset name ({', '.join(T.preset_names())}) or a .toml path; "
+    ap.add_argument("preset", nargs="?", type=input_path, help=f"preset name ({', '.join(T.preset_names())}) or a .toml path; "
                     "omit to list the presets")
     ap.add_argument("--seed", type=integer(0), default=0, help="random seed (default 0)")
     ap.add_argument("--plot", metavar="PNG", help="write the profile and roughness PSD to this PNG")

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 
 from forksim import outputs
-from forksim.cli.common import Parser, exclusive, number, only_with, resolving
+from forksim.cli.common import Parser, exclusive, input_path, number, only_with, resolving
 from forksim.errors import ParameterError, UsageError
 from forksim.validation import report as br
 from forksim.validation import stability as bs
@@ -89,8 +89,8 @@ def main(argv: list[str]) -> int:
     ap = Parser(prog="forksim validate", description=__doc__)
     sub = ap.add_subparsers(dest="what", metavar="MODEL", required=True)
     p = sub.add_parser("bicycle", help="lean/steer eigenvalues vs speed, weave/capsize speeds, push test")
-    p.add_argument("--model", default=None,
-                   help="MJCF scene with a floor (default: models/benchmark/scene.xml)")
+    p.add_argument("--model", default=None, type=input_path,
+                   help="MJCF scene with a floor (default: the shipped models/benchmark/scene.xml)")
     p.add_argument("--speeds-m-s", "--speeds", dest="speeds", type=_sweep_speeds, default="0:10:0.25",
                    help="'start:stop:step' or 'v1,v2,...' in m/s (default 0:10:0.25)")
     p.add_argument("--method", action="append", choices=sorted(br.METHODS),
@@ -100,14 +100,14 @@ def main(argv: list[str]) -> int:
                         "(the ride's fork at sag; the default benchmark model has no joint to hold)")
     p.add_argument("--knife-edge-tyres", action="store_true",
                    help="give the wheels knife-edge MuJoCo contacts on the floor (for models whose "
-                        "tyres are a force model, e.g. models/bike)")
+                        "tyres are a force model, e.g. the shipped models/bike)")
     p.add_argument("--ride-model", action="store_true", default=None,
                    help="the ride's bike as the ride builds it (forksim.bike.model.build_model: seated, "
                         "120 mm, 75 kg, rider springs preloaded for the posture); overrides --model; with "
                         "--ride-tyres (its tyres are a force model, not MuJoCo contacts)")
     p.add_argument("--ride-tyres", action="store_true",
                    help="tyre forces from the ride's tyre model (forksim.bike.tire) on flat ground, "
-                        "for models without MuJoCo tyre contacts (models/bike/bike.xml)")
+                        "for models without MuJoCo tyre contacts (the shipped models/bike/bike.xml)")
     p.add_argument("--no-joint-damping", action="store_true",
                    help="zero the steer and wheel joints' damping (the lossless Whipple idealization)")
     p.add_argument("--free", action="append", default=[], metavar="JOINT",
