@@ -33,6 +33,7 @@ kill mid-write leaves the file that was there before intact (`replacing`, `write
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import pathlib
 import re
@@ -115,9 +116,20 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
                          f"(e.g. ride{p.name})", flag)
     if known and p.suffix.lower() not in known:
         raise UsageError(f"'{path}': a {what}'s name ends in {_one_of(known)}", flag)
+    if _symlink_loop(p):
+        raise OutputError(shown, "is a symlink loop (it links, through other links, to itself); "
+                                 "remove it or choose another path")
     if not replace and (p.exists() or p.is_symlink()):
         raise OutputError(shown, f"exists; give {OVERWRITE_FLAG} to replace it, or choose another path")
     return p
+
+
+def _symlink_loop(p: pathlib.Path) -> bool:
+    try:
+        os.stat(p)
+    except OSError as exc:
+        return exc.errno == errno.ELOOP
+    return False
 
 
 def _one_of(suffixes: tuple[str, ...]) -> str:

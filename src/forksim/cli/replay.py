@@ -6,10 +6,12 @@ import argparse
 import os
 import sys
 
+import numpy as np
+
 import forksim.log
 from forksim import outputs
 from forksim.cli.common import Parser, given_flag, integer, number, only_with
-from forksim.errors import ForksimError, LogError, UsageError
+from forksim.errors import ForksimError, LogError, ParameterError, UsageError
 from forksim.log.recover import lost_attachments
 from forksim.replay import logged as _replay
 from forksim.replay.sufni import HIGH_SPEED_SPLIT_MM_S
@@ -171,8 +173,19 @@ def _add_sufni_arguments(ap: argparse.ArgumentParser) -> None:
     g.add_argument("--sensor-resolution-bits", type=integer(1, 16, why="an SST sample is 16 bits"),
                    help=f"the SST file's sensor resolution [bits] (SST only; default "
                         f"{AGAINST_DEFAULTS['--sensor-resolution-bits']})")
-    g.add_argument("--measured-stroke-mm", type=number(gt=0.0),
-                   help="the measured fork's stroke [mm], for Sufni's bottom-out rule (default: the log's travel)")
+    g.add_argument("--measured-stroke-mm",
+                   type=number(MEASURED_STROKE_MIN_MM, SENSOR_LENGTH_MAX_MM, why=MEASURED_STROKE_WHY),
+                   help=f"the measured fork's stroke [mm], {MEASURED_STROKE_MIN_MM:g}..{SENSOR_LENGTH_MAX_MM:g}, "
+                        f"for Sufni's bottom-out rule (default: the log's travel); at least the measured "
+                        f"trace's deepest travel, at most an SST's --sensor-length-mm")
+
+
+#: Shortest --measured-stroke-mm [mm], chosen: below the shortest suspension forks made (gravel
+#: forks, 30 mm of travel); a shorter "stroke" is a typo, and Sufni's bottom-out rule (deeper than
+#: stroke - 3 mm) would read most of such a ride as bottomed out.
+MEASURED_STROKE_MIN_MM = 25.0
+MEASURED_STROKE_WHY = ("chosen: from below the shortest suspension fork's 30 mm (gravel) to 1.5 x a "
+                       "downhill fork's 200 mm")
 
 
 #: The flags that describe an SST file's sensor: refused with a CSV, which holds travel already.
@@ -188,6 +201,11 @@ def _check_sufni_arguments(args) -> None:
         if is_sst(args.against):
             if args.sensor_length_mm is None:
                 raise UsageError(f"{args.against} is an SST file: give its sensor with --sensor-length-mm", "--against")
+            stroke = args.measured_stroke_mm
+            if stroke is not None and stroke > args.sensor_length_mm:   # the sensor spans the stroke
+                raise UsageError(f"{stroke:g} mm exceeds the SST's {args.sensor_length_mm:g} mm sensor "
+                                 f"(--sensor-length-mm), which spans the fork's stroke; give at most "
+                                 f"{args.sensor_length_mm:g}", "--measured-stroke-mm")
             return
         if args.against.lower().endswith(".sst"):   # named SST but not one: its reader says what it is
             return
@@ -198,8 +216,11 @@ def _check_sufni_arguments(args) -> None:
 
 
 def _read_measured(args):
+    from forksim.export import sst
     from forksim.replay import against
 
+    if not against.is_sst(args.against) and args.against.lower().endswith(".sst"):
+        sst.read(args.against)      # named SST but not one: its reader says why (bad magic, too short)
     if against.is_sst(args.against):
         return against.read_sst(args.against, sensor_length_mm=args.sensor_length_mm,
                                 resolution_bits=args.sensor_resolution_bits)
@@ -212,6 +233,12 @@ def _comparison(log, args):
     t, x_mm, fs = sufni_ride.fork_trace(log)
     measured = args.measured_trace
     stroke = args.measured_stroke_mm or sufni_ride.full_travel_m(log) * 1e3
+    deepest = float(np.max(measured.travel_mm))
+    if deepest > stroke:    # the measured fork travelled further than the stroke it is read with
+        given = (f"--measured-stroke-mm {stroke:g}" if args.measured_stroke_mm
+                 else f"the log's {stroke:g} mm travel (the default --measured-stroke-mm)")
+        raise ParameterError(f"{given}: the measured {args.against} reaches {deepest:.1f} mm of travel, "
+                             f"beyond the stroke; give the measured fork's stroke, at least {deepest:.1f} mm")
     simulated = against.Trace(x_mm, fs, str(log.path))
     return against.compare(simulated, measured, max_travel_mm=stroke, split_mm_s=args.high_speed_split_mm_s)
 

@@ -10,6 +10,7 @@ MCAP, truncated (with the `forksim recover` hint), another format version, corru
 
 from __future__ import annotations
 
+import errno
 import json
 import pathlib
 import struct
@@ -89,21 +90,29 @@ class RideLog:
 
 def check_mcap_file(path: pathlib.Path) -> None:
     """Raise LogError unless path is a complete MCAP file (magic at both ends, footer present)."""
-    if not path.exists():
-        raise LogError(f"{path}: no such file")
+    try:
+        path.stat()
+    except OSError as exc:      # a symlink loop is not "no such file"
+        if exc.errno == errno.ELOOP:
+            raise LogError(f"{path}: a symlink loop (it links, through other links, to itself)") from None
+        raise LogError(f"{path}: no such file" if exc.errno == errno.ENOENT
+                       else f"{path}: cannot read: {exc.strerror or exc}") from None
     if path.is_dir():
         raise LogError(f"{path}: is a directory, not an MCAP log")
     size = path.stat().st_size
-    with open(path, "rb") as f:
-        head = f.read(8)
-        if size < 8 or head != MAGIC:
-            raise LogError(f"{path}: not an MCAP file (no MCAP magic at its start)")
-        # footer record (opcode 0x02, length 20) + magic = 37 bytes at the end
-        if size < 8 + 37:
-            raise LogError(f"{path}: truncated MCAP ({size} bytes, no footer); "
-                           f"salvage it with `forksim recover {path} -o FIXED.mcap`")
-        f.seek(size - 37)
-        tail = f.read(37)
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8)
+            if size < 8 or head != MAGIC:
+                raise LogError(f"{path}: not an MCAP file (no MCAP magic at its start)")
+            # footer record (opcode 0x02, length 20) + magic = 37 bytes at the end
+            if size < 8 + 37:
+                raise LogError(f"{path}: truncated MCAP ({size} bytes, no footer); "
+                               f"salvage it with `forksim recover {path} -o FIXED.mcap`")
+            f.seek(size - 37)
+            tail = f.read(37)
+    except OSError as exc:      # the OS's own error (EIO from /proc/self/mem) names no file
+        raise LogError(f"{path}: cannot read: {exc.strerror or exc}") from None
     opcode, length = struct.unpack_from("<BQ", tail, 0)
     if tail[-8:] != MAGIC or opcode != 0x02 or length != 20:
         raise LogError(f"{path}: truncated MCAP (no footer: its writer did not finish); "

@@ -185,6 +185,14 @@ def compare(simulated: Trace, measured: Trace, *, max_travel_mm: float,
         raise ParameterError(f"measured fork stroke must be > 0 mm, got {max_travel_mm}")
     fs = min(simulated.fs_hz, measured.fs_hz)
     sim, meas = resample(simulated, fs), resample(measured, fs)
+    for name, given, got in (("the simulated ride", simulated, sim), ("the measured trace", measured, meas)):
+        if got.travel_mm.size < sufni.SG_MIN_WINDOW:   # Sufni's velocity filter needs its window
+            need_hz = (sufni.SG_MIN_WINDOW - 1) / given.duration_s
+            raise MeasuredError(
+                f"{measured.source}: {measured.travel_mm.size} samples at {measured.fs_hz:g} Hz; both traces are "
+                f"compared at the lower rate, {fs:g} Hz, where {name}'s {given.duration_s:g} s is "
+                f"{got.travel_mm.size} samples, and Sufni's velocity needs at least {sufni.SG_MIN_WINDOW} "
+                f"(give a trace sampled at {need_hz:.3g} Hz or faster)")
     a = sufni.analyse(sim.travel_mm, fs, max_travel_mm, split_mm_s=split_mm_s)
     b = sufni.analyse(meas.travel_mm, fs, max_travel_mm, split_mm_s=split_mm_s)
     edges = sufni.velocity_edges(np.concatenate([a.velocity_mm_s, b.velocity_mm_s]))
