@@ -8,7 +8,7 @@ import pathlib
 import sys
 
 from forksim import outputs
-from forksim.cli.common import Parser, integer, number, only_with, resolving
+from forksim.cli.common import Parser, input_path, integer, number, only_with, resolving
 from forksim.damper.calibrate import (DEFAULT_TOLERANCE, DYNO_COLUMNS, fit_dyno, fit_paper, parse_columns,
                                       read_dyno_csv)
 from forksim.damper.params import dump_params, get_params_set
@@ -19,7 +19,7 @@ MAX_EVALUATIONS = 10_000
 
 def main(argv: list[str]) -> int:
     ap = Parser(prog="forksim calibrate", description=__doc__.splitlines()[0])
-    ap.add_argument("--set", default=None, help="start from paper, bike or a TOML path "
+    ap.add_argument("--set", default=None, type=input_path, help="start from paper, bike or a TOML path "
                     "(default: paper for Fig. 9, bike for --dyno)")
     ap.add_argument("--dyno", metavar="CSV", help="fit to a measured curve; the header names the columns with "
                     f"their units ({', '.join(DYNO_COLUMNS)})")
@@ -67,9 +67,13 @@ def main(argv: list[str]) -> int:
               + ("converged" if res.success else "stopped on its budget, before its own stopping test"))
     if problem and not a.force:
         res.check(a.tolerance)       # CalibrationError: one line, exit 1, nothing written
-    outputs.write_text(out, dump_params(res.params.replace(name=f"{start.name}-calibrated")))
+    text = dump_params(res.params.replace(name=f"{start.name}-calibrated"))
+    missed = res.problem(a.tolerance, advice=False)
+    if missed:      # the file says it itself, wherever it is copied to
+        text = f"# written with --force: {missed}\n{text}"
+    outputs.write_text(out, text)
     if not a.json:
-        print(f"wrote {out}" + (f" (forced: {problem})" if problem else ""), file=sys.stderr)
+        print(f"wrote {out}" + (f" (forced: {missed})" if missed else ""), file=sys.stderr)
     return 0
 
 

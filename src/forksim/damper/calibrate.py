@@ -129,11 +129,11 @@ class FitResult:
         worst = max((abs(r) for r in self.residuals.values()), default=0.0)
         return worst if math.isfinite(worst) else math.inf
 
-    def problem(self, tolerance: float = DEFAULT_TOLERANCE) -> str | None:
+    def problem(self, tolerance: float = DEFAULT_TOLERANCE, *, advice: bool = True) -> str | None:
         """Why the fit is not good enough, or None: it is when every target is met within
         `tolerance`, whether or not the optimizer's own stopping test was reached in the budget
         (the fits are not unique: the simplex can wander along a valley where every target is
-        met, docs/damper.md)."""
+        met, docs/damper.md). Not `advice`: without what to do about it (--force was given)."""
         if self.worst_residual <= tolerance:
             return None
         key = max(self.residuals, key=lambda k: abs(self.residuals[k]) if math.isfinite(self.residuals[k])
@@ -141,9 +141,9 @@ class FitResult:
         missed = (f"the fit misses {key} by {100 * self.residuals[key]:+.3g} %, more than the tolerance "
                   f"{100 * tolerance:g} %")
         if not self.success:
-            return (f"{missed}, and did not converge in {self.evaluations} evaluations; raise "
-                    f"--max-evaluations, or --force to write it anyway")
-        return f"{missed}; --force writes it anyway"
+            missed = f"{missed}, and did not converge in {self.evaluations} evaluations"
+            return f"{missed}; raise --max-evaluations, or --force to write it anyway" if advice else missed
+        return f"{missed}; --force writes it anyway" if advice else missed
 
     def check(self, tolerance: float = DEFAULT_TOLERANCE) -> None:
         """Raise CalibrationError unless the fit meets every target within tolerance (`problem`)."""
@@ -289,7 +289,8 @@ MAX_DYNO_POINTS = 500
 
 
 def parse_columns(text: str | None) -> dict[str, str]:
-    """--columns "Speed=velocity_mm_s,Load=force_kn" -> {"speed": "velocity_mm_s", "load": "force_kn"}."""
+    """--columns "Speed=velocity_mm_s,Load=force_kn" -> {"Speed": "velocity_mm_s", "Load": "force_kn"}
+    (headers as typed; read_dyno_csv matches them case-blind)."""
     if not text:
         return {}
     out = {}
@@ -298,10 +299,11 @@ def parse_columns(text: str | None) -> dict[str, str]:
         if not sep or not name or known not in DYNO_COLUMNS:
             raise ParameterError(f"expected HEADER=COLUMN pairs with COLUMN one of {', '.join(DYNO_COLUMNS)}, "
                                  f"got {item.strip()!r}", choices=DYNO_COLUMNS)
-        if name.lower() in out:      # the later pair would silently win (headers match case-blind)
-            raise ParameterError(f"header {name!r} given twice ({name}={out[name.lower()]} and {item.strip()})",
+        twice = [k for k in out if k.lower() == name.lower()]
+        if twice:      # the later pair would silently win (headers match case-blind)
+            raise ParameterError(f"header {name!r} given twice ({twice[0]}={out[twice[0]]} and {item.strip()})",
                                  choices=DYNO_COLUMNS)
-        out[name.lower()] = known
+        out[name] = known
     return out
 
 
@@ -311,7 +313,7 @@ def read_dyno_csv(path: str | pathlib.Path, columns: dict[str, str] | None = Non
     The first row names the columns with their units: velocity_m_s or velocity_mm_s, and force_n
     or force_kn (converted to SI), in either order; `columns` maps other header names onto those
     (parse_columns). Lines starting with '#' are comments. Refused in one line: no header, an unknown
-    column, a row that is not two finite numbers, fewer than 2 or more than MAX_DYNO_POINTS points,
+    column, a mapped header the file lacks, a row that is not two finite numbers, fewer than 2 or more than MAX_DYNO_POINTS points,
     speeds past MAX_DYNO_SPEED_M_S, constant velocities, all-zero or constant forces, and forces
     that oppose their velocity (a damper's force has its velocity's sign).
     """
@@ -327,7 +329,12 @@ def read_dyno_csv(path: str | pathlib.Path, columns: dict[str, str] | None = Non
     if all(_is_number(h) for h in names):
         raise ParameterError(source=f"{src}:{line}", problem="no header: the first row must name the columns "
                                                              "with their units, e.g. velocity_m_s,force_n")
-    mapping = {n: n for n in DYNO_COLUMNS} | (columns or {})
+    unused = [k for k in (columns or {}) if k.lower() not in names]
+    if unused:     # a mapping of a header the file does not have would be dropped silently
+        raise ParameterError(source=f"{src}:{line}", key=f"--columns {unused[0]}={columns[unused[0]]}",
+                             problem=f"the header has no column {unused[0]!r} (it names "
+                                     f"{', '.join(h.strip() for h in header)})")
+    mapping = {n: n for n in DYNO_COLUMNS} | {k.lower(): v for k, v in (columns or {}).items()}
     cols: dict[str, tuple[int, float]] = {}
     for j, n in enumerate(names):
         if n not in mapping:
