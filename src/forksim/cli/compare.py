@@ -15,6 +15,13 @@ MAX_SEEDS = 100
 SEEDS_WHY = "chosen: 100 seeds are 7000 rides; the interval narrows as 1/sqrt(n)"
 
 
+#: Where the report goes without --out.
+DEFAULT_OUT = "logs/compare"
+#: The flags of a comparison run: --list runs none, so each is refused beside it (it would be ignored).
+RUN_FLAGS = ("--scenario", "--damper", "--quick", "--seeds", "--first-seed", "--workers", "--dask", "--out",
+             "--no-dyno", "--tuned", "--sensitivity")
+
+
 def _parser() -> Parser:
     from forksim.compare.dampers import DAMPERS
     from forksim.compare.suite import DEFAULT_SEEDS
@@ -23,7 +30,7 @@ def _parser() -> Parser:
     ap.add_argument("--quick", action="store_true", help="one seed per scenario (a first look; not with --seeds)")
     ap.add_argument("--seeds", type=integer(1, MAX_SEEDS, why=SEEDS_WHY), default=None,
                     help=f"terrain seeds per scenario, 1..{MAX_SEEDS} (default {DEFAULT_SEEDS}; 1 with --quick)")
-    ap.add_argument("--first-seed", type=integer(0), default=0, help="first terrain seed (default 0)")
+    ap.add_argument("--first-seed", type=integer(0), default=None, help="first terrain seed (default 0)")
     ap.add_argument("--workers", type=workers(), default=None,
                     help="parallel ride processes, up to 4 per core (default: all cores, os.cpu_count())")
     ap.add_argument("--dask", metavar="ADDRESS", default=None,
@@ -33,7 +40,7 @@ def _parser() -> Parser:
     ap.add_argument("--damper", action="append", default=[], metavar="NAME",
                     help=f"run only this damper (repeatable; default {', '.join(DAMPERS)}); "
                          f"<damper>-tuned rides the shipped tuned set")
-    ap.add_argument("--out", default="logs/compare", help="report directory (default logs/compare, not committed)")
+    ap.add_argument("--out", default=None, help=f"report directory (default {DEFAULT_OUT}, not committed)")
     ap.add_argument("--no-dyno", action="store_true", help="skip the dyno curves")
     ap.add_argument("--tuned", action="store_true",
                     help="first tune each tunable damper's free parameters (forksim.sweep.tuning, cached in "
@@ -84,6 +91,10 @@ def main(argv: list[str]) -> int:
 
     args = _parser().parse_args(argv)
     exclusive(args, "--quick", "--seeds", "--quick is one seed per scenario")
+    for flag in RUN_FLAGS:
+        exclusive(args, "--list", flag, "--list lists the shipped scenarios and runs nothing")
+    args.first_seed = 0 if args.first_seed is None else args.first_seed
+    args.out = DEFAULT_OUT if args.out is None else args.out
     if args.list:
         if args.json:
             print(json.dumps([{"name": s.name, "description": s.description} for s in scenarios()], indent=1))
