@@ -71,6 +71,36 @@ def _hold(items: list[str]) -> dict[str, float]:
     return out
 
 
+#: The flags that name one of the bicycle's own hinges (BikeJoints' roles).
+HINGE_FLAGS = ("--steer", "--rear-wheel", "--front-wheel")
+
+
+def _check_joint_flags(model, args) -> None:
+    """A joint flag naming a joint the model lacks is usage (exit 2), as --hold's is: the flag
+    named with its dashes and the joints it could name listed."""
+    import mujoco
+
+    def named(kind) -> list[str]:
+        return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(model.njnt)
+                if int(model.jnt_type[j]) == int(kind)]
+
+    def missing(name: str) -> bool:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) < 0
+
+    chain = {f"root_{k}" for k in ("x", "y", "z", "yaw", "roll", "pitch")}   # BikeJoints.detect's
+    hinges = [n for n in named(mujoco.mjtJoint.mjJNT_HINGE) if n not in chain]
+    for flag in HINGE_FLAGS:
+        name = getattr(args, flag[2:].replace("-", "_"))
+        if missing(name):
+            raise UsageError(f"the model has no joint {name!r}; its hinges: {', '.join(hinges) or 'none'}", flag)
+    for name in args.free:
+        if missing(name):
+            own = {args.steer, args.rear_wheel, args.front_wheel}
+            others = [n for n in hinges + named(mujoco.mjtJoint.mjJNT_SLIDE) if n not in own | chain]
+            raise UsageError(f"the model has no joint {name!r}; the hinges and slides it could keep free: "
+                             f"{', '.join(others) or 'none'}", "--free")
+
+
 def _finite(x):
     if isinstance(x, dict):
         return {k: _finite(v) for k, v in x.items()}
@@ -150,7 +180,12 @@ def main(argv: list[str]) -> int:
 
         def load():
             return br.load_model(args.model)
-    joints = bs.BikeJoints.detect(load(), root=args.root, **names)
+    model = load()
+    _check_joint_flags(model, args)
+    try:
+        joints = bs.BikeJoints.detect(model, root=args.root, **names)
+    except ParameterError as e:     # neither --root nor the root_* chain: the flag named nothing
+        raise UsageError(str(e), "--root") from None
 
     def make_model():
         m = br.knife_edge_variant(args.model, joints) if args.knife_edge_tyres else load()
