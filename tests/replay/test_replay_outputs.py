@@ -54,18 +54,20 @@ def test_plot_refuses_a_log_without_the_fork_channel(tmp_path):
 
 @pytest.mark.skipif(shutil.which("ffmpeg") is None and not __import__("importlib").util.find_spec("imageio_ffmpeg"),
                     reason="replay --video needs imageio-ffmpeg (or an ffmpeg binary)")
-def test_video_renders_every_frame_of_the_logged_poses(ride_log, tmp_path):
+def test_video_renders_every_frame_of_the_ride(ride_log, tmp_path):
     import imageio_ffmpeg
 
     out = tmp_path / "ride.mp4"
-    assert cli(["replay", str(ride_log), "--video", str(out), "--fps", "10", "--width-px", "96",
+    assert cli(["replay", str(ride_log), "--video", str(out), "--fps", "30", "--width-px", "96",
                 "--height-px", "64", "--no-progress"]) == 0
     reader = imageio_ffmpeg.read_frames(str(out))
     meta = next(reader)
     frames = [np.frombuffer(f, np.uint8).reshape(meta["size"][1], meta["size"][0], 3) for f in reader]
-    poses = forksim.log.read(ride_log).poses
-    expected = int(np.floor((poses.t_s[-1] - poses.t_s[0]) * 10 + 1e-9)) + 1
-    assert meta["size"] == (96, 64) and len(frames) == expected
+    log = forksim.log.read(ride_log)
+    # the 1.5 s ride at 30 fps: 45 frames, an MP4 as long as the ride (it was 43: the frames stopped
+    # at the last pose, 1.401 s, logged 0.1 s apart)
+    assert log.config()["duration_s"] == 1.5 and log.poses.t_s[-1] < 1.5 - 1 / 30
+    assert meta["size"] == (96, 64) and len(frames) == 45
     assert all(f.std() > 5 for f in frames)  # the bike and terrain are drawn, not a black screen
 
 

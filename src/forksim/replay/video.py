@@ -17,6 +17,7 @@ Frames go to an H.264 MP4 through the ffmpeg binary that imageio-ffmpeg ships.
 from __future__ import annotations
 
 import io
+import math
 import os
 import pathlib
 
@@ -197,6 +198,9 @@ class VideoScene:
             else {"x_m": np.zeros(0), "z_m": np.zeros(0)}
         self.x_m, self.z_m = np.asarray(terrain["x_m"]), np.asarray(terrain["z_m"])
         self.poses = log.poses
+        #: the ride's end: its last logged sample of any kind (the poses stop up to a pose period before)
+        self.end_s = max([float(self.poses.t_s[-1])] + [float(ch["t_s"][-1]) for ch in log.channels.values()
+                                                       if "t_s" in ch and len(ch["t_s"])])
         self.player = PosePlayer(model, self.poses.body_names)
         names = [n.rsplit("/", 1)[-1] for n in self.poses.body_names]  # "body/frame" in log format 2
         self.target = names.index("frame") if "frame" in names else int(self.player.cols[0])
@@ -221,7 +225,12 @@ class VideoScene:
                                    split_m_s=split_m_s or HIGH_SPEED_SPLIT_M_S)
 
     def times(self, fps: float) -> np.ndarray:
-        return np.arange(self.poses.t_s[0], self.poses.t_s[-1] + 1e-12, 1.0 / fps)
+        """The frames' times: start + k / fps for every k whose frame starts before the ride's end
+        (`end_s`), so a 3.0 s ride at 30 fps is 90 frames and its MP4 lasts 3.0 s. Past the last
+        pose (logged at pose_rate_hz, 0.1 s apart) a frame holds it, while the overlay runs on."""
+        start = float(self.poses.t_s[0])
+        n = max(1, math.ceil((self.end_s - start) * fps - 1e-9))
+        return start + np.arange(n) / fps
 
     def frame(self, t: float) -> np.ndarray:
         """The RGB frame (height, width, 3) at time t."""
