@@ -123,7 +123,9 @@ class RideRun:
             bundle = ride.step_bundle(self.rows, self.fork_rows, fork=self.coupling.compiled(),
                                       poses=logger.capture_arrays() if logger is not None else None)
             if bar is not None:  # numba compiles the step kernels once per install, loads them after
-                bar.set_description_str(f"ride {config.terrain_name} (loading compiled kernels)")
+                from forksim.jit import cache_location
+
+                bar.set_description_str(f"ride {config.terrain_name} ({kernels_note(cache_location())})")
             load_kernels(bundle, self.compile_helper)
             if bar is not None:
                 bar.set_description_str(f"ride {config.terrain_name}")
@@ -281,6 +283,24 @@ def mujoco_warnings_logged():
 _WARM_STAMP = "ride-kernels.ok"
 
 
+def kernels_cached(where: str | None) -> bool:
+    """Whether forksim's numba cache folder `where` (forksim.jit.cache_location()) holds the ride's
+    step kernels: a ride there has loaded them (load_kernels stamps the folder)."""
+    import pathlib
+
+    return where is not None and (pathlib.Path(where) / _WARM_STAMP).exists()
+
+
+def kernels_note(where: str | None) -> str:
+    """What the progress bar says while the step kernels are made ready: compiling (a cold cache:
+    the first ride's compile, measured at 41 s on two cores, start_fork_compile) or loading."""
+    if where is None:
+        return "compiling kernels: no writable cache folder, so every run, ~30-60 s"
+    if not kernels_cached(where):
+        return "compiling kernels: first run after an install, ~30-60 s"
+    return "loading compiled kernels"
+
+
 def start_fork_compile():
     """On a fresh install (forksim's numba cache exists but holds no ride kernels yet), start a
     second process compiling the fork's compiled mode (forksim.fork.coupling.compile_fast_mode:
@@ -296,7 +316,7 @@ def start_fork_compile():
     from forksim.jit import cache_location
 
     where = cache_location()
-    if where is None or (pathlib.Path(where) / _WARM_STAMP).exists():
+    if where is None or kernels_cached(where):
         return None
     try:
         return subprocess.Popen([sys.executable, "-c", "from forksim.fork.coupling import compile_fast_mode; "
