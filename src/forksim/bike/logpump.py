@@ -20,7 +20,7 @@ import numpy as np
 from forksim.bike import kernel as kn
 from forksim.bike import logscene
 from forksim.bike.telemetry import ENERGY_WINDOW_STEPS, FORK_FIELDS, energy_windows, make_telemetry
-from forksim.errors import SimulationDiverged
+from forksim.errors import DamperError, SimulationDiverged
 from forksim.log import format as fmt
 from forksim.metrics import events as ev
 
@@ -54,6 +54,8 @@ def completion_of(n_done: int, dt_s: float, exc: BaseException | None = None, *,
     if isinstance(exc, KeyboardInterrupt):  # Ctrl-C; the CLI raises forksim.errors.Interrupted for SIGTERM
         signum = getattr(exc, "signum", signal.SIGINT)
         return fmt.Completion(fmt.INTERRUPTED, t_end, n_done, signal.Signals(signum).name)
+    if isinstance(exc, DamperError):    # its time once, as a divergence's: the failing step's
+        return fmt.Completion(fmt.FAILED, exc.time_s, n_done, f"damper {exc.damper}: {exc.cause}")
     if exc is not None:
         return fmt.Completion(fmt.FAILED, t_end, n_done, f"{type(exc).__name__}: {exc}")
     if diverged is not None:
