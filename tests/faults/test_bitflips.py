@@ -251,8 +251,19 @@ def test_issue_a_corrupt_attachment_fails_replay_verify_and_is_not_rewritten(rid
             tmp_path, Expect(0, ("fixed.mcap", "1 corrupt attachment(s) skipped"), stderr_lines=1, quiet_ok=True,
                              check=lambda r: None if '"outcome": "finished"' in r.out else r.out[-300:]))
     assert fmt.MODEL_ATTACHMENT not in forksim.log.read(tmp_path / "fixed.mcap").attachments  # the first one
+    # the SST holds only the travel: written whole, the unknown head angle said once (it was refused)
+    from forksim.export import sst
+
+    def sst_of_the_travel(r):
+        counts = sst.read(tmp_path / "x.SST").front
+        fork = forksim.log.read(tmp_path / "fixed.mcap").channels["/fork"]["travel_m"]
+        if counts.size != fork.size or counts.max() == 0:
+            return f"{counts.size} counts for {fork.size} travel samples"
+        return None if "head angle         unknown" in r.out else r.out[-300:]
+
     attempt(CLS, "a recovered log without its model: export", ["export", "sufni", "fixed.mcap", "-o", "x.SST"],
-                capfd, tmp_path, Expect(1, (fmt.MODEL_ATTACHMENT, "skipped by forksim recover")))
+            capfd, tmp_path, Expect(0, (fmt.MODEL_ATTACHMENT, "skipped by forksim recover", "head angle is unknown"),
+                                    stderr_lines=1, quiet_ok=True, check=sst_of_the_travel))
 
 
 def test_issue_recover_exits_non_zero_when_it_recovers_nothing(ride, tmp_path, capfd):

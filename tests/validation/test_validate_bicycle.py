@@ -121,7 +121,9 @@ def test_cli_json(tmp_path, capsys):
     (["bicycle", "--speeds-m-s=-1,2"], "--speeds-m-s", UsageError),
     (["bicycle", "--speeds-m-s", "0:10:1e-9"], "--speeds-m-s", UsageError),
     (["bicycle", "--model", "/nonexistent/bike.xml"], "/nonexistent/bike.xml", ParameterError),
-    (["bicycle", "--steer", "handlebar", "--speeds-m-s", "5"], "handlebar", ParameterError),
+    (["bicycle", "--steer", "handlebar", "--speeds-m-s", "5"], "--steer: the model has no joint 'handlebar'",
+     UsageError),
+    (["bicycle", "--free", "nope", "--speeds-m-s", "5"], "--free: the model has no joint 'nope'", UsageError),
     (["bicycle", "--hold", "fork", "--speeds-m-s", "5"], "--hold", UsageError),
 ])
 def test_cli_bad_input_is_one_clear_error(argv, field, error):

@@ -54,8 +54,10 @@ def main(argv: list[str]) -> int:
     if args.json:
         print(json.dumps(s, default=str))
         return 0
-    print(f"{spec.name}: {s['cases']} cases, {s['computed']} computed, {s['cached']} from cache, "
-          f"{s['failed_cases']} failed, {s['wall_s']:.1f} s on {s['executor']} ({s['workers']} workers)")
+    ran = (f" on {s['executor']} ({_count(s['workers'], 'worker')})" if s["workers"]
+           else "")     # every case came from the cache: nothing ran, no executor to name
+    print(f"{spec.name}: {_count(s['cases'], 'case')}, {s['computed']} computed, {s['cached']} from cache, "
+          f"{s['failed_cases']} failed, {s['wall_s']:.1f} s{ran}")
     for err in s["errors"][:3]:
         print(f"  failed: {err}")
     if s["feasible"] is not None:
@@ -69,3 +71,8 @@ def main(argv: list[str]) -> int:
         print(f"Pareto designs: {front}")
     print(f"results: {out}/cases.csv, {out}/designs.csv, plots in {out}")
     return 0
+
+
+def _count(n: int, noun: str) -> str:
+    """'1 worker', '2 workers'."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
