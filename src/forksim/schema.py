@@ -324,13 +324,31 @@ def _duplicate_key(text: str, message: str) -> tuple[str, int] | None:
     if assigned is None:
         return None
     table: list[str] = []                               # the [table] the line is in
-    for above in reversed(lines[:line_no - 1]):
-        h = _HEADER.match(above)
+    for k in range(line_no - 2, -1, -1):
+        h = _HEADER.match(lines[k])
         if h is not None:
             table = _dotted(h["key"])
+            if lines[k].lstrip().startswith("[["):      # one of an array's tables: which one
+                table = [*table[:-1], f"{table[-1]}[{_array_index(lines[:k + 1], table)}]"]
             break
     inline = [m["inline"]] if m["inline"] is not None else []
     return ".".join([*table, *_dotted(assigned["key"]), *inline]), line_no
+
+
+def _array_index(lines: list[str], key: list[str]) -> int:
+    """The index, in its array, of the [[key]] table whose header is the last of `lines`: the
+    [[key]] headers before it, counted from its parent table's last header."""
+    n = 0
+    for line in lines:
+        h = _HEADER.match(line)
+        if h is None:
+            continue
+        parts = _dotted(h["key"])
+        if parts == key and line.lstrip().startswith("[["):
+            n += 1
+        elif len(parts) < len(key) and key[:len(parts)] == parts:    # a new parent: a new array
+            n = 0
+    return n - 1
 
 
 def read_toml(path: str | pathlib.Path, *, error: type[InputError], what: str = "TOML file") -> dict[str, Any]:

@@ -247,3 +247,13 @@ def test_the_sweep_line_counts_in_words_and_names_no_executor_when_all_was_cache
     again = capsys.readouterr().out.splitlines()[0]
     assert again.startswith("one: 1 case, 0 computed, 1 from cache, 0 failed, ") and again.endswith(" s")
     assert " on " not in again and "worker" not in again
+
+
+# ---- 28: a key given twice in one of an array's tables -------------------------------------------------
+
+def test_a_key_given_twice_in_a_feature_names_the_feature(tmp_path, oracle):
+    step = 'kind = "step"\nat_m = {}\nheight_m = 0.05\n'
+    (tmp_path / "t.toml").write_text('name = "d"\nlength_m = 50\n'
+                                     + "".join("[[features]]\n" + step.format(at) for at in (5, 10, 20))
+                                     + "height_m = 0.06\n")
+    oracle(["terrain", "t.toml"], 1, "t.toml: features[2].height_m: given twice (the second time at line 15)")

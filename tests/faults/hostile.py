@@ -16,7 +16,8 @@ import numpy as np
 FAULTS = {
     "advance raises": "advance", "advance recursion": "advance", "advance memory": "advance",
     "force raises": "force_n", "force NaN": "force_n", "force inf": "force_n", "force string": "force_n",
-    "force None": "force_n", "force array": "force_n", "force huge": "force_n",
+    "force None": "force_n", "force array": "force_n", "force huge": "force_n", "force numeric string": "force_n",
+    "force bool": "force_n",
     "sensitivity NaN": "rate_sensitivity_n_s_m", "sensitivity negative": "rate_sensitivity_n_s_m",
     "sensitivity inf": "rate_sensitivity_n_s_m",
     "state grows": "state", "state shrinks": "state", "state strings": "state", "state raises": "state",
@@ -63,7 +64,8 @@ class Hostile:
     def force_n(self):
         f = self.c * self._v
         for fault, value in (("force NaN", math.nan), ("force inf", math.inf), ("force string", "fast"),
-                             ("force None", None), ("force array", np.array([f, f])), ("force huge", 1e12)):
+                             ("force None", None), ("force array", np.array([f, f])), ("force huge", 1e12),
+                             ("force numeric string", "12"), ("force bool", True)):
             if self._now(fault):
                 return value
         if self._now("force raises"):

@@ -33,6 +33,8 @@ MID_RIDE = [
     ("force huge", 0.3, ("force_n()", "1000000000000.0", "beyond any fork")),  # was MuJoCo's unnamed reset
     ("force string", 0.3, ("force_n()", "'fast'")),
     ("force None", 0.3, ("force_n()", "None")),
+    ("force numeric string", 0.3, ("force_n()", "'12'", "must return numbers")),   # float("12") rode
+    ("force bool", 0.3, ("force_n()", "True", "must return numbers")),
     ("force array", 0.3, ("force_n()",)),
     ("sensitivity NaN", 1.5, ("rate_sensitivity_n_s_m()", "nan")),      # issue 13: was blamed at t = 0.001 s
     ("sensitivity negative", 1.0, ("rate_sensitivity_n_s_m()", "-800")),  # issue 13: was blamed on the air spring

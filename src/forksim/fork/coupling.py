@@ -123,6 +123,8 @@ N_FORK_FIELDS = len(FORK_FIELDS)
 #: built-in's bounds allow, passive.MAX_DAMPING_N_S_M at passive.MAX_SPEED_M_S); a force
 #: MuJoCo cannot integrate would otherwise surface as its non-finite-state reset, unnamed.
 MAX_DAMPER_FORCE_N = 1.0e8
+#: What a damper member may not return although float() takes it: a text ("12") or a flag (True).
+NOT_NUMBERS = (str, bytes, bytearray, bool, np.bool_)
 
 #: The compiled mode's packed constants.
 PARAM = named_indices("ForkParam", ("base_damping_n_s_m", "timestep_s", "range_lo_m", "range_hi_m",
@@ -640,6 +642,8 @@ class ForkCoupling:
         """A damper's force and rate sensitivity as floats: numbers, the force finite, the sensitivity
         finite and >= 0, or the error naming the damper, the member that gave them and the time."""
         try:
+            if isinstance(fd, NOT_NUMBERS) or isinstance(s, NOT_NUMBERS):
+                raise TypeError     # float("12") and float(True) succeed: a text or a flag is no force
             fd, s = float(fd), float(s)
         except (TypeError, ValueError):
             raise DamperError(self.damper_name, time_s, f"{force_name} and {sens_name} must return numbers, got "
