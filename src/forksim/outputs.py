@@ -155,15 +155,11 @@ def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | 
                files: Iterable[str] = (), flag: str | None = None, create: bool = True) -> pathlib.Path:
     """A folder the verb writes `files` into, checked (module docstring); it exists after, unless
     not `create` (a dry run: checked the same way, nothing made). A folder named like a file
-    (`file_suffix`: --plot x.png) is usage (UsageError, exit 2), before anything is made."""
+    (`file_suffix`: --plot x.png) that is not a file already is usage (UsageError, exit 2),
+    before anything is made."""
     if str(path) == "":
         raise UsageError(EMPTY_VALUE, flag)
     d = pathlib.Path(path)
-    suffix = file_suffix(d)
-    if suffix:
-        stem = d.name[:-len(suffix)] or "out"
-        raise UsageError(f"'{path}': a folder's name does not end in a file's suffix ({suffix}); "
-                         f"give a folder (e.g. {d.with_name(stem)})", flag)
     shown = f"{flag} {d}" if flag else str(d)
     srcs = _inputs(inputs)
     for src in srcs:
@@ -175,6 +171,11 @@ def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | 
                                          f"choose another folder")
     if d.exists() and not d.is_dir():
         raise OutputError(shown, "is a file, not a folder")
+    suffix = file_suffix(d)
+    if suffix:
+        stem = d.name[:-len(suffix)] or "out"
+        raise UsageError(f"'{path}': a folder's name does not end in a file's suffix ({suffix}); "
+                         f"give a folder (e.g. {d.with_name(stem)})", flag)
     _writable_folder(d, shown, create)
     return d
 

@@ -23,7 +23,7 @@ from forksim.export.sst import MAGIC as SST_MAGIC
     (["replay", "r.mcap", "--against", "m.csv", "--sensor-length-mm", "-1"],
      "forksim replay: error: --sensor-length-mm: must be in (0, 300], got -1"),
     (["replay", "r.mcap", "--against", "m.csv", "--measured-stroke-mm", "0"],
-     "forksim replay: error: --measured-stroke-mm: must be > 0, got 0"),
+     "forksim replay: error: --measured-stroke-mm: must be in [25, 300], got 0"),
     (["replay", "r.mcap", "--against", "m.csv", "--sensor-resolution-bits", "17"],
      "forksim replay: error: --sensor-resolution-bits: must be in [1, 16], got 17"),
     (["replay", "r.mcap", "--against", "m.sst"],
@@ -161,4 +161,4 @@ def test_an_os_refusal_of_a_file_names_its_folder_not_the_probe(tmp_path, oracle
 def test_a_dyno_header_mapped_twice_is_usage(tmp_path, oracle):
     (tmp_path / "d.csv").write_text("Speed,Load\n0.5,300\n1.0,500\n")
     oracle(["calibrate", "--dyno", "d.csv", "--columns", "Speed=velocity_m_s,Load=force_kn,load=force_n"], 2,
-           "--columns", "header 'load' given twice (load=force_kn and load=force_n)")
+           "--columns", "header 'load' given twice (Load=force_kn and load=force_n)")

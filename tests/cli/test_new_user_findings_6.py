@@ -145,6 +145,8 @@ def test_too_few_samples_at_the_common_rate_names_the_file_and_its_counts(tmp_pa
     (tmp_path / "m6.csv").write_text("time_s,travel_mm\n0,10\n1,20\n2,30\n3,3\n4,5\n5,6\n")
     oracle(["replay", log_here, "--against", "m6.csv"], 1, "m6.csv (CSV): 6 samples at 1 Hz",
            "the simulated ride's 1 s is 1 samples", "at least 5")
+    oracle(["replay", log_here, "--against", "m6.csv", "--plot", "plots"], 1, "m6.csv (CSV): 6 samples")
+    assert list((tmp_path / "plots").iterdir()) == []       # refused before any figure was drawn
 
 
 def test_an_sst_named_file_without_the_magic_says_so(tmp_path, oracle, log_here):

@@ -91,6 +91,8 @@ def main(argv: list[str]) -> int:
     args.measured_trace = _read_measured(args) if args.against else None
 
     log = forksim.log.read(args.log)
+    # compared before any output: a stroke the trace exceeds, too few samples, refused first
+    args.comparison = _comparison(log, args) if args.against else None
     summary = _replay.summary(log)
     lost = lost_attachments(log)
     if lost:
@@ -231,16 +233,25 @@ def _comparison(log, args):
     from forksim.replay import against, sufni_ride
 
     t, x_mm, fs = sufni_ride.fork_trace(log)
-    measured = args.measured_trace
-    stroke = args.measured_stroke_mm or sufni_ride.full_travel_m(log) * 1e3
-    deepest = float(np.max(measured.travel_mm))
-    if deepest > stroke:    # the measured fork travelled further than the stroke it is read with
-        given = (f"--measured-stroke-mm {stroke:g}" if args.measured_stroke_mm
-                 else f"the log's {stroke:g} mm travel (the default --measured-stroke-mm)")
-        raise ParameterError(f"{given}: the measured {args.against} reaches {deepest:.1f} mm of travel, "
-                             f"beyond the stroke; give the measured fork's stroke, at least {deepest:.1f} mm")
     simulated = against.Trace(x_mm, fs, str(log.path))
-    return against.compare(simulated, measured, max_travel_mm=stroke, split_mm_s=args.high_speed_split_mm_s)
+    return against.compare(simulated, args.measured_trace, max_travel_mm=_measured_stroke_mm(log, args),
+                           split_mm_s=args.high_speed_split_mm_s)
+
+
+def _measured_stroke_mm(log, args) -> float:
+    """The stroke the measured trace is read with (--measured-stroke-mm, default the log's travel);
+    a given one the trace travels deeper than is refused (exit 1)."""
+    from forksim.replay import sufni_ride
+
+    if args.measured_stroke_mm is None:     # the log's: a trace past it reads as bottomed out, as in Sufni
+        return sufni_ride.full_travel_m(log) * 1e3
+    stroke = args.measured_stroke_mm
+    deepest = float(np.max(args.measured_trace.travel_mm))
+    if deepest > stroke:    # the measured fork travelled further than the stroke it was given
+        raise ParameterError(f"--measured-stroke-mm {stroke:g}: the measured {args.against} reaches "
+                             f"{deepest:.1f} mm of travel, beyond the stroke; give the measured fork's "
+                             f"stroke, at least {deepest:.1f} mm")
+    return stroke
 
 
 def _sufni_json(log, args) -> dict:
@@ -253,7 +264,7 @@ def _sufni_json(log, args) -> dict:
     if args.against:
         from forksim.replay.against import as_json
 
-        out["against"] = as_json(_comparison(log, args))
+        out["against"] = as_json(args.comparison)
     return out
 
 
@@ -283,7 +294,7 @@ def _sufni_outputs(log, args) -> None:
         from forksim.replay import against
         from forksim.replay.plots import AGAINST_FILE, plot_against
 
-        comparison = _comparison(log, args)
+        comparison = args.comparison
         if not args.json:
             print("\n".join(against.lines(comparison)))
         if args.plot:
