@@ -94,9 +94,6 @@ def main(argv: list[str]) -> int:
     # compared before any output: a stroke the trace exceeds, too few samples, refused first
     args.comparison = _comparison(log, args) if args.against else None
     summary = _replay.summary(log)
-    lost = lost_attachments(log)
-    if lost:
-        print(f"forksim replay: warning: {args.log}: {lost}", file=sys.stderr)
     checks = None
     if args.verify:
         checks = _replay.verify(log, progress=not args.no_progress)
@@ -150,6 +147,9 @@ def main(argv: list[str]) -> int:
         ended = ending_line(summary["outcome"], summary["ended_at_s"], summary["end_cause"])
         raise ForksimError(f"{args.log}: the ride did not run as configured ({ended}); "
                            "exit 1 (--allow-incomplete accepts it)")
+    lost = lost_attachments(log)     # said last, once: an error above already names it where it matters
+    if lost:
+        print(f"forksim replay: warning: {args.log}: {lost}", file=sys.stderr)
     return 0
 
 
