@@ -14,6 +14,7 @@
   never replaced by accident. A folder output (--plot DIR, --out DIR) holds the verb's own
   named figures and reports, which each run writes again: a marker file, OUTPUT_MARKER, says
   they are forksim's, and a folder holding one of those names without it is refused;
+- a folder named like a file (x.png, as a user meaning a file would give it): usage, exit 2;
 - a folder that cannot be written (probed by creating and removing a temporary file,
   which also catches read-only mounts and /proc, where permission bits say nothing for root).
 
@@ -33,6 +34,7 @@ kill mid-write leaves the file that was there before intact (`replacing`, `write
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import pathlib
 import re
@@ -115,13 +117,39 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
                          f"(e.g. ride{p.name})", flag)
     if known and p.suffix.lower() not in known:
         raise UsageError(f"'{path}': a {what}'s name ends in {_one_of(known)}", flag)
+    if _symlink_loop(p):
+        raise OutputError(shown, "is a symlink loop (it links, through other links, to itself); "
+                                 "remove it or choose another path")
     if not replace and (p.exists() or p.is_symlink()):
         raise OutputError(shown, f"exists; give {OVERWRITE_FLAG} to replace it, or choose another path")
     return p
 
 
+def _symlink_loop(p: pathlib.Path) -> bool:
+    try:
+        os.stat(p)
+    except OSError as exc:
+        return exc.errno == errno.ELOOP
+    return False
+
+
 def _one_of(suffixes: tuple[str, ...]) -> str:
     return suffixes[0] if len(suffixes) == 1 else f"one of {', '.join(suffixes)}"
+
+
+#: The suffixes of the files forksim writes or reads (besides the figure types matplotlib writes,
+#: `figure_formats`): a folder output named with one (--plot x.png) is a file meant, and refused.
+FILE_SUFFIXES = (".mcap", ".csv", ".json", ".toml", ".sst", ".mp4", ".html", ".md", ".xml", ".mjb",
+                 ".npz", ".txt", ".py")
+
+
+def file_suffix(name: str | os.PathLike) -> str | None:
+    """The suffix of `name` (case kept) when it is one of a file forksim writes or reads, else None."""
+    suffix = pathlib.Path(name).suffix
+    if not suffix:          # most folders: no need to ask matplotlib
+        return None
+    known = FILE_SUFFIXES + tuple("." + f for f in figure_formats())
+    return suffix if suffix.lower() in known else None
 
 
 #: Left in every output folder a verb writes named files into: those files are then forksim's to
@@ -132,7 +160,9 @@ OUTPUT_MARKER = ".forksim-output"
 def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
                files: Iterable[str] = (), flag: str | None = None, create: bool = True) -> pathlib.Path:
     """A folder the verb writes `files` into, checked (module docstring); it exists after, unless
-    not `create` (a dry run: checked the same way, nothing made)."""
+    not `create` (a dry run: checked the same way, nothing made). A folder named like a file
+    (`file_suffix`: --plot x.png) that is not a file already is usage (UsageError, exit 2),
+    before anything is made."""
     files = tuple(files)
     if str(path) == "":
         raise UsageError(EMPTY_VALUE, flag)
@@ -148,6 +178,11 @@ def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | 
                                          f"choose another folder")
     if d.exists() and not d.is_dir():
         raise OutputError(shown, "is a file, not a folder")
+    suffix = file_suffix(d)
+    if suffix:
+        stem = d.name[:-len(suffix)] or "out"
+        raise UsageError(f"'{path}': a folder's name does not end in a file's suffix ({suffix}); "
+                         f"give a folder (e.g. {d.with_name(stem)})", flag)
     theirs = [name for name in files if (d / name).exists()] if d.is_dir() else []
     if theirs and not (d / OUTPUT_MARKER).exists():
         raise OutputError(shown, f"holds {theirs[0]}, which forksim did not write there (no {OUTPUT_MARKER} "

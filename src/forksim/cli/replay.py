@@ -6,10 +6,12 @@ import argparse
 import os
 import sys
 
+import numpy as np
+
 import forksim.log
 from forksim import outputs
 from forksim.cli.common import Parser, given_flag, integer, number, only_with
-from forksim.errors import ForksimError, LogError, UsageError
+from forksim.errors import ForksimError, LogError, ParameterError, UsageError
 from forksim.log.recover import lost_attachments
 from forksim.replay import logged as _replay
 from forksim.replay.sufni import HIGH_SPEED_SPLIT_MM_S
@@ -89,6 +91,8 @@ def main(argv: list[str]) -> int:
     args.measured_trace = _read_measured(args) if args.against else None
 
     log = forksim.log.read(args.log)
+    # compared before any output: a stroke the trace exceeds, too few samples, refused first
+    args.comparison = _comparison(log, args) if args.against else None
     summary = _replay.summary(log)
     checks = None
     if args.verify:
@@ -171,8 +175,19 @@ def _add_sufni_arguments(ap: argparse.ArgumentParser) -> None:
     g.add_argument("--sensor-resolution-bits", type=integer(1, 16, why="an SST sample is 16 bits"),
                    help=f"the SST file's sensor resolution [bits] (SST only; default "
                         f"{AGAINST_DEFAULTS['--sensor-resolution-bits']})")
-    g.add_argument("--measured-stroke-mm", type=number(gt=0.0),
-                   help="the measured fork's stroke [mm], for Sufni's bottom-out rule (default: the log's travel)")
+    g.add_argument("--measured-stroke-mm",
+                   type=number(MEASURED_STROKE_MIN_MM, SENSOR_LENGTH_MAX_MM, why=MEASURED_STROKE_WHY),
+                   help=f"the measured fork's stroke [mm], {MEASURED_STROKE_MIN_MM:g}..{SENSOR_LENGTH_MAX_MM:g}, "
+                        f"for Sufni's bottom-out rule (default: the log's travel); at least the measured "
+                        f"trace's deepest travel, at most an SST's --sensor-length-mm")
+
+
+#: Shortest --measured-stroke-mm [mm], chosen: below the shortest suspension forks made (gravel
+#: forks, 30 mm of travel); a shorter "stroke" is a typo, and Sufni's bottom-out rule (deeper than
+#: stroke - 3 mm) would read most of such a ride as bottomed out.
+MEASURED_STROKE_MIN_MM = 25.0
+MEASURED_STROKE_WHY = ("chosen: from below the shortest suspension fork's 30 mm (gravel) to 1.5 x a "
+                       "downhill fork's 200 mm")
 
 
 #: The flags that describe an SST file's sensor: refused with a CSV, which holds travel already.
@@ -188,6 +203,11 @@ def _check_sufni_arguments(args) -> None:
         if is_sst(args.against):
             if args.sensor_length_mm is None:
                 raise UsageError(f"{args.against} is an SST file: give its sensor with --sensor-length-mm", "--against")
+            stroke = args.measured_stroke_mm
+            if stroke is not None and stroke > args.sensor_length_mm:   # the sensor spans the stroke
+                raise UsageError(f"{stroke:g} mm exceeds the SST's {args.sensor_length_mm:g} mm sensor "
+                                 f"(--sensor-length-mm), which spans the fork's stroke; give at most "
+                                 f"{args.sensor_length_mm:g}", "--measured-stroke-mm")
             return
         if args.against.lower().endswith(".sst"):   # named SST but not one: its reader says what it is
             return
@@ -198,8 +218,11 @@ def _check_sufni_arguments(args) -> None:
 
 
 def _read_measured(args):
+    from forksim.export import sst
     from forksim.replay import against
 
+    if not against.is_sst(args.against) and args.against.lower().endswith(".sst"):
+        sst.read(args.against)      # named SST but not one: its reader says why (bad magic, too short)
     if against.is_sst(args.against):
         return against.read_sst(args.against, sensor_length_mm=args.sensor_length_mm,
                                 resolution_bits=args.sensor_resolution_bits)
@@ -210,10 +233,25 @@ def _comparison(log, args):
     from forksim.replay import against, sufni_ride
 
     t, x_mm, fs = sufni_ride.fork_trace(log)
-    measured = args.measured_trace
-    stroke = args.measured_stroke_mm or sufni_ride.full_travel_m(log) * 1e3
     simulated = against.Trace(x_mm, fs, str(log.path))
-    return against.compare(simulated, measured, max_travel_mm=stroke, split_mm_s=args.high_speed_split_mm_s)
+    return against.compare(simulated, args.measured_trace, max_travel_mm=_measured_stroke_mm(log, args),
+                           split_mm_s=args.high_speed_split_mm_s)
+
+
+def _measured_stroke_mm(log, args) -> float:
+    """The stroke the measured trace is read with (--measured-stroke-mm, default the log's travel);
+    a given one the trace travels deeper than is refused (exit 1)."""
+    from forksim.replay import sufni_ride
+
+    if args.measured_stroke_mm is None:     # the log's: a trace past it reads as bottomed out, as in Sufni
+        return sufni_ride.full_travel_m(log) * 1e3
+    stroke = args.measured_stroke_mm
+    deepest = float(np.max(args.measured_trace.travel_mm))
+    if deepest > stroke:    # the measured fork travelled further than the stroke it was given
+        raise ParameterError(f"--measured-stroke-mm {stroke:g}: the measured {args.against} reaches "
+                             f"{deepest:.1f} mm of travel, beyond the stroke; give the measured fork's "
+                             f"stroke, at least {deepest:.1f} mm")
+    return stroke
 
 
 def _sufni_json(log, args) -> dict:
@@ -226,7 +264,7 @@ def _sufni_json(log, args) -> dict:
     if args.against:
         from forksim.replay.against import as_json
 
-        out["against"] = as_json(_comparison(log, args))
+        out["against"] = as_json(args.comparison)
     return out
 
 
@@ -256,7 +294,7 @@ def _sufni_outputs(log, args) -> None:
         from forksim.replay import against
         from forksim.replay.plots import AGAINST_FILE, plot_against
 
-        comparison = _comparison(log, args)
+        comparison = args.comparison
         if not args.json:
             print("\n".join(against.lines(comparison)))
         if args.plot:

@@ -10,7 +10,7 @@ import sys
 import numpy as np
 
 from forksim import outputs
-from forksim.cli.common import Parser, exclusive, number, only_with, resolving
+from forksim.cli.common import Parser, exclusive, input_path, number, only_with, resolving
 from forksim.errors import ParameterError, UsageError
 from forksim.validation import report as br
 from forksim.validation import stability as bs
@@ -47,6 +47,17 @@ def _speeds(text: str):
     return speeds
 
 
+def _sweep_speeds(text: str):
+    """--speeds-m-s as an argparse type: `_speeds`, at least one (the sweep is over them; only the
+    push test may be given none)."""
+    import argparse
+
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected at least one speed ('start:stop:step' or "
+                                         f"'v1,v2,...' in m/s), got {text!r}")
+    return _speeds(text)
+
+
 def _hold(items: list[str]) -> dict[str, float]:
     out = {}
     for it in items:
@@ -58,6 +69,36 @@ def _hold(items: list[str]) -> dict[str, float]:
         except ValueError:
             raise UsageError(f"expected JOINT=QPOS (m or rad), got {it!r}", "--hold") from None
     return out
+
+
+#: The flags that name one of the bicycle's own hinges (BikeJoints' roles).
+HINGE_FLAGS = ("--steer", "--rear-wheel", "--front-wheel")
+
+
+def _check_joint_flags(model, args) -> None:
+    """A joint flag naming a joint the model lacks is usage (exit 2), as --hold's is: the flag
+    named with its dashes and the joints it could name listed."""
+    import mujoco
+
+    def named(kind) -> list[str]:
+        return [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(model.njnt)
+                if int(model.jnt_type[j]) == int(kind)]
+
+    def missing(name: str) -> bool:
+        return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) < 0
+
+    chain = {f"root_{k}" for k in ("x", "y", "z", "yaw", "roll", "pitch")}   # BikeJoints.detect's
+    hinges = [n for n in named(mujoco.mjtJoint.mjJNT_HINGE) if n not in chain]
+    for flag in HINGE_FLAGS:
+        name = getattr(args, flag[2:].replace("-", "_"))
+        if missing(name):
+            raise UsageError(f"the model has no joint {name!r}; its hinges: {', '.join(hinges) or 'none'}", flag)
+    for name in args.free:
+        if missing(name):
+            own = {args.steer, args.rear_wheel, args.front_wheel}
+            others = [n for n in hinges + named(mujoco.mjtJoint.mjJNT_SLIDE) if n not in own | chain]
+            raise UsageError(f"the model has no joint {name!r}; the hinges and slides it could keep free: "
+                             f"{', '.join(others) or 'none'}", "--free")
 
 
 def _finite(x):
@@ -78,9 +119,9 @@ def main(argv: list[str]) -> int:
     ap = Parser(prog="forksim validate", description=__doc__)
     sub = ap.add_subparsers(dest="what", metavar="MODEL", required=True)
     p = sub.add_parser("bicycle", help="lean/steer eigenvalues vs speed, weave/capsize speeds, push test")
-    p.add_argument("--model", default=None,
-                   help="MJCF scene with a floor (default: models/benchmark/scene.xml)")
-    p.add_argument("--speeds-m-s", "--speeds", dest="speeds", type=_speeds, default="0:10:0.25",
+    p.add_argument("--model", default=None, type=input_path,
+                   help="MJCF scene with a floor (default: the shipped models/benchmark/scene.xml)")
+    p.add_argument("--speeds-m-s", "--speeds", dest="speeds", type=_sweep_speeds, default="0:10:0.25",
                    help="'start:stop:step' or 'v1,v2,...' in m/s (default 0:10:0.25)")
     p.add_argument("--method", action="append", choices=sorted(br.METHODS),
                    help="linearization(s) to run (default: both)")
@@ -89,14 +130,14 @@ def main(argv: list[str]) -> int:
                         "(the ride's fork at sag; the default benchmark model has no joint to hold)")
     p.add_argument("--knife-edge-tyres", action="store_true",
                    help="give the wheels knife-edge MuJoCo contacts on the floor (for models whose "
-                        "tyres are a force model, e.g. models/bike)")
+                        "tyres are a force model, e.g. the shipped models/bike)")
     p.add_argument("--ride-model", action="store_true", default=None,
                    help="the ride's bike as the ride builds it (forksim.bike.model.build_model: seated, "
                         "120 mm, 75 kg, rider springs preloaded for the posture); overrides --model; with "
                         "--ride-tyres (its tyres are a force model, not MuJoCo contacts)")
     p.add_argument("--ride-tyres", action="store_true",
                    help="tyre forces from the ride's tyre model (forksim.bike.tire) on flat ground, "
-                        "for models without MuJoCo tyre contacts (models/bike/bike.xml)")
+                        "for models without MuJoCo tyre contacts (the shipped models/bike/bike.xml)")
     p.add_argument("--no-joint-damping", action="store_true",
                    help="zero the steer and wheel joints' damping (the lossless Whipple idealization)")
     p.add_argument("--free", action="append", default=[], metavar="JOINT",
@@ -139,7 +180,12 @@ def main(argv: list[str]) -> int:
 
         def load():
             return br.load_model(args.model)
-    joints = bs.BikeJoints.detect(load(), root=args.root, **names)
+    model = load()
+    _check_joint_flags(model, args)
+    try:
+        joints = bs.BikeJoints.detect(model, root=args.root, **names)
+    except ParameterError as e:     # neither --root nor the root_* chain: the flag named nothing
+        raise UsageError(str(e), "--root") from None
 
     def make_model():
         m = br.knife_edge_variant(args.model, joints) if args.knife_edge_tyres else load()
