@@ -3,7 +3,6 @@ stderr line naming the problem, the documented exit status, and no file changed 
 
 from __future__ import annotations
 
-import pathlib
 
 import pytest
 

@@ -9,10 +9,8 @@ import os
 import shutil
 import tomllib
 
-import numpy as np
 import pytest
 
-import forksim.log
 from forksim import resources
 from forksim.cli.main import main as cli
 from forksim.export.sst import MAGIC as SST_MAGIC

@@ -12,7 +12,7 @@ import struct
 import numpy as np
 import pytest
 
-from faults_oracle import Expect, attempt, write
+from faults_oracle import Expect, attempt
 from forksim import resources
 from forksim.damper.params import BIKE, dump_params
 

@@ -10,7 +10,6 @@ import pytest
 
 from forksim.cli.main import main as cli
 from forksim.replay import against
-from forksim.replay import sufni as S
 
 
 def _write_csv(path, t, x, header=True):

@@ -11,7 +11,7 @@ import pytest
 
 import forksim
 from forksim.cli.main import main as cli
-from forksim.sweep import case_hash, expand, parse, run_sweep
+from forksim.sweep import case_hash, expand, parse
 from forksim.sweep import cases as C
 from forksim.sweep.cache import CaseCache, checksum, result_problem
 

@@ -309,7 +309,6 @@ def start_fork_compile():
     cores share the first ride's compile (measured 67 s -> 41 s, docs/bike.md). None when the
     kernels are cached already, or there is no cache to share."""
     import os
-    import pathlib
     import subprocess
     import sys
 
