@@ -87,7 +87,7 @@ def _check_joint_flags(model, args) -> None:
     def missing(name: str) -> bool:
         return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name) < 0
 
-    chain = {f"root_{k}" for k in ("x", "y", "z", "yaw", "roll", "pitch")}   # BikeJoints.detect's
+    chain = set(bs.root_chain_names())
     hinges = [n for n in named(mujoco.mjtJoint.mjJNT_HINGE) if n not in chain]
     for flag in HINGE_FLAGS:
         name = getattr(args, flag[2:].replace("-", "_"))

@@ -94,14 +94,10 @@ def check_setup(sensor_length_mm: float, resolution_bits: int, head_angle_deg: f
 
 def no_model(log) -> str | None:
     """Why the log holds no model to read the head angle from, or None when it holds one."""
+    from forksim.log.recover import missing_attachment
     from forksim.log.writer import MODEL_ATTACHMENT
 
-    if MODEL_ATTACHMENT in log.attachments:
-        return None
-    from forksim.log.recover import lost_attachments
-
-    why = lost_attachments(log)
-    return f"no {MODEL_ATTACHMENT} attachment to read it from" + (f" ({why})" if why else "")
+    return missing_attachment(log, MODEL_ATTACHMENT)
 
 
 def head_angle_deg(log) -> float:

@@ -244,30 +244,34 @@ def _commit_friction(fstate, v, df, h, delta):
 
 
 @njit(inline="always")
-def _prediction(fork, x, v):
-    """The damper's (F_hat, S_hat, u_hat) for the step starting at (x, v) (module docstring): its
-    predicted step at u_hat, or its last step's force and sensitivity at u_hat = v where the
-    prediction is refused (travel outside the damper's stroke, a step that does not converge)."""
+def _predict_at(fork, x, rate):
+    """The damper's step from the start travel x at end rate `rate` on the copy fork.trial
+    (AutoTuningDamper.predict's arithmetic), ending at x + rate dt clipped to the joint's range;
+    False where that end lies outside the damper's stroke or the step does not converge."""
     p = fork.params
     dt = p[PARAM.timestep_s]
+    xe = min(max(x + rate * dt, p[PARAM.range_lo_m]), p[PARAM.range_hi_m])
+    return (p[PARAM.stroke_lo_m] <= xe <= p[PARAM.stroke_hi_m] and math.isfinite(rate) and
+            predict_buffer(fork.buf, fork.trial, dt, xe, rate, int(p[PARAM.substeps]), fork.P, fork.tab))
+
+
+@njit(inline="always")
+def _prediction(fork, x, v):
+    """The damper's (F_hat, S_hat, u_hat) for the step starting at (x, v) (module docstring): its
+    predicted step at u_hat (at a predicted direction change, S_hat the chord through its steps at
+    v and u_hat), or its last step's force and sensitivity at u_hat = v where the prediction is
+    refused (travel outside the damper's stroke, a step that does not converge)."""
     u = predicted_rate(v, fork.fstate[FSTATE.rate_prev_m_s])
-    xh = min(max(x + u * dt, p[PARAM.range_lo_m]), p[PARAM.range_hi_m])
-    if p[PARAM.stroke_lo_m] <= xh <= p[PARAM.stroke_hi_m] and math.isfinite(u):
-        nsub = int(p[PARAM.substeps])
-        fv = 0.0
-        crossing = u * v < 0.0
-        if crossing:
-            xv = min(max(x + v * dt, p[PARAM.range_lo_m]), p[PARAM.range_hi_m])
-            if not (p[PARAM.stroke_lo_m] <= xv <= p[PARAM.stroke_hi_m]) or \
-                    not predict_buffer(fork.buf, fork.trial, dt, xv, v, nsub, fork.P, fork.tab):
-                return fork.buf[BUF_FORCE], fork.buf[BUF_SENS], v
-            fv = fork.trial[BUF_FORCE]
-        # the step on a copy (AutoTuningDamper.predict's arithmetic); _advance starts from it (so
-        # at a direction change the step at v is taken first: the one at u is the one kept)
-        if predict_buffer(fork.buf, fork.trial, dt, xh, u, nsub, fork.P, fork.tab):
-            fu = fork.trial[BUF_FORCE]
-            s = chord(fu, u, fv, v) if crossing else fork.trial[BUF_SENS]
-            return fu, s, u
+    crossing = u * v < 0.0
+    fv = 0.0
+    if crossing:            # the step at v first: the one at u is the one _advance starts from
+        if not _predict_at(fork, x, v):
+            return fork.buf[BUF_FORCE], fork.buf[BUF_SENS], v
+        fv = fork.trial[BUF_FORCE]
+    if _predict_at(fork, x, u):
+        fu = fork.trial[BUF_FORCE]
+        s = chord(fu, u, fv, v) if crossing else fork.trial[BUF_SENS]
+        return fu, s, u
     return fork.buf[BUF_FORCE], fork.buf[BUF_SENS], v
 
 

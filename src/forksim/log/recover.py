@@ -122,6 +122,15 @@ def lost_attachments(log) -> str | None:
             f"{log.recovered.get('source', '?')}; attachments left: {', '.join(sorted(log.attachments)) or 'none'}")
 
 
+def missing_attachment(log, name: str) -> str | None:
+    """Why a RideLog holds no attachment `name` ("no model.mjb attachment", with what recover
+    skipped when it did), or None when it holds it."""
+    if name in log.attachments:
+        return None
+    why = lost_attachments(log)
+    return f"no {name} attachment" + (f" ({why})" if why else "")
+
+
 def _parse(buf, pos: int, end: int):
     """The record in buf[pos:end], parsed by mcap's StreamReader (chunks not broken up)."""
     from mcap.stream_reader import StreamReader

@@ -27,6 +27,7 @@ import numpy as np
 from forksim import outputs
 from forksim.errors import LogError
 from forksim.bike.logscene import model_from_bytes
+from forksim.log.recover import missing_attachment
 from forksim.log.writer import MODEL_ATTACHMENT, TERRAIN_ATTACHMENT
 from forksim.progress import bar as progress_bar
 
@@ -181,11 +182,9 @@ class VideoScene:
                  split_m_s: float | None = None, overlay: bool = True):
         if log.poses is None or log.poses.t_s.size == 0:
             raise LogError(f"{log.path}: no poses (/tf) to render")
-        if MODEL_ATTACHMENT not in log.attachments:
-            from forksim.log.recover import lost_attachments
-
-            why = lost_attachments(log) or "the ride did not call set_scene"
-            raise LogError(f"{log.path}: no {MODEL_ATTACHMENT} attachment to render ({why})")
+        missing = missing_attachment(log, MODEL_ATTACHMENT)
+        if missing:
+            raise LogError(f"{log.path}: nothing to render: {missing}")
         if width_px % 2 or height_px % 2 or width_px < 16 or height_px < 16:
             raise LogError(f"--video size must be even and >= 16 px, got {width_px}x{height_px}")
         model = model_from_bytes(log.attachments[MODEL_ATTACHMENT])

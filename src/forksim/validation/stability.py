@@ -89,6 +89,17 @@ class Nominal:
     ground_state: np.ndarray
 
 
+#: The six joints a rear frame without a free joint floats on: world x, y, z slides, then yaw,
+#: roll and pitch hinges, named ROOT_CHAIN_PREFIX + axis.
+ROOT_CHAIN_PREFIX = "root_"
+ROOT_CHAIN_AXES = ("x", "y", "z", "yaw", "roll", "pitch")
+
+
+def root_chain_names(prefix: str = ROOT_CHAIN_PREFIX) -> tuple[str, ...]:
+    """The root chain's joint names (BikeJoints.detect's)."""
+    return tuple(prefix + k for k in ROOT_CHAIN_AXES)
+
+
 @dataclasses.dataclass(frozen=True)
 class BikeJoints:
     """Joint names of a bicycle model (MJCF).
@@ -105,12 +116,12 @@ class BikeJoints:
     root_chain: tuple[str, str, str, str, str, str] | None = None   # (x, y, z, yaw, roll, pitch)
 
     @staticmethod
-    def detect(model: mujoco.MjModel, root: str = "root", prefix: str = "root_",
+    def detect(model: mujoco.MjModel, root: str = "root", prefix: str = ROOT_CHAIN_PREFIX,
                **names: str) -> "BikeJoints":
         """A free joint named `root` if there is one, else the chain prefix+{x,y,z,yaw,roll,pitch}."""
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, root) >= 0:
             return BikeJoints(root=root, **names)
-        chain = tuple(prefix + k for k in ("x", "y", "z", "yaw", "roll", "pitch"))
+        chain = root_chain_names(prefix)
         if all(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) >= 0 for n in chain):
             return BikeJoints(root=root, root_chain=chain, **names)
         raise ParameterError(f"model has neither a free joint '{root}' nor the joints {', '.join(chain)}")
