@@ -32,10 +32,12 @@ SPEC = ('[sweep]\nname = "sig"\nevaluator = "dyno"\nsampler = "grid"\n[base]\n"d
         '"dyno.frequency_hz" = 4.0\n[parameters]\n"damper.cn.preload_n" = { min = 2.63, max = 10.52, n = 8 }\n'
         '"damper.cn.open_area_table.1.1" = { values = [4.5e-6, 9.0e-6, 18.0e-6] }\n')
 PY = " ".join(FORKSIM)
-#: A ride long enough to be signalled mid-ride: 230 s on the 600 m flat at 2.5 m/s with the
-#: two-stage fork (the coupling's Python mode), about 10 s of wall time on a quiet machine (110 s
-#: with the auto fork took ~3 s once the ride got faster, and one finished before its signal)
-MID_RIDE = ["ride", "--terrain", "flat", "--fork", "two-stage", "--speed-m-s", "2.5", "--duration-s", "230",
+#: A ride that cannot finish before its signals land: 1900 s on a 5 km flat course at 2.5 m/s with
+#: the two-stage fork (the coupling's Python mode), over a minute of CPU. 230 s on the 600 m flat
+#: preset (~10 s of wall time) was once found finished, and renamed, when its SIGTERM came, in a
+#: fresh clone's run; 110 s with the auto fork took ~3 s once the ride got faster.
+LONG_COURSE = 'name = "long-flat"\nlength_m = 5000.0\nrun_in_m = 10.0\nrun_out_m = 10.0\n'
+MID_RIDE = ["ride", "--terrain", "long.toml", "--fork", "two-stage", "--speed-m-s", "2.5", "--duration-s", "1900",
             "--no-progress"]
 #: External signals: (name, argv, [(seconds after the handlers, signal), ...], the signal that ends it);
 #: a mid-ride or mid-sweep one counts its seconds from the first file the work writes (READY)
@@ -129,6 +131,7 @@ def runs(tmp_path_factory, long_log):
         write(d / "old.toml", "# an earlier calibration\n")
         write(d / "old.png", b"an earlier figure\n")
         write(d / "spec.toml", SPEC)
+        write(d / "long.toml", LONG_COURSE)
         (d / "long.mcap").write_bytes(long_log.read_bytes())
         jobs.append(Job(argv, d, send=tuple(send), ready=_ready(argv, d)))
         meta.append((name, d, snapshot(d)))
