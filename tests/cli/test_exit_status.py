@@ -153,3 +153,30 @@ def test_an_interrupt_mid_progress_bar_leaves_only_the_one_line(tmp_path):
         proc.kill()
     assert proc.returncode == 130, err.decode()
     assert _as_a_terminal_shows(err.decode()) == ["forksim validate: interrupted"], err.decode()[-600:]
+
+
+@pytest.mark.parametrize("sig,nth_install,code,word", [
+    (signal.SIGINT, 1, 130, "forksim paper: interrupted"),                 # the handlers going in
+    (signal.SIGTERM, 2, 143, "forksim paper: terminated (SIGTERM)"),
+    (signal.SIGTERM, 4, 0, None),                                           # coming out: the verb is done
+])
+def test_a_signal_while_the_handlers_change_is_one_line_or_dropped(tmp_path, sig, nth_install, code, word):
+    # CI found `ride` ending in a KeyboardInterrupt traceback: its SIGINT came after the CLI's
+    # SIGINT handler went in and before the verb's own try began. Here the signal is sent from
+    # inside the CLI's nth signal.signal() call, so it lands at that point every time.
+    script = ("import os, signal, sys\n"
+              "real, calls = signal.signal, []\n"
+              "def landing(s, h):\n"
+              "    old = real(s, h)\n"
+              "    calls.append(s)\n"
+              f"    if len(calls) == {nth_install}:\n"
+              f"        os.kill(os.getpid(), {int(sig)})\n"
+              "    return old\n"
+              "from forksim.cli.main import entry\n"
+              "signal.signal = landing\n"
+              "sys.argv = ['forksim', 'paper', '--help']\n"
+              "entry()\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path,
+                          timeout=120, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert proc.returncode == code, (proc.returncode, proc.stderr)
+    assert proc.stderr.strip().splitlines() == ([word] if word else []), proc.stderr

@@ -78,9 +78,10 @@ class _FirstSignalRaises:
 
     def __init__(self) -> None:
         self.raised: BaseException | None = None
+        self.closed = False         # the verb has returned: later signals are dropped
 
     def __call__(self, signum, frame):
-        if self.raised is not None:
+        if self.raised is not None or self.closed:
             return
         self.raised = KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
         raise self.raised
@@ -94,20 +95,25 @@ class _FirstSignalRaises:
 
 
 @contextlib.contextmanager
-def _terminating_signals_raise():
+def _terminating_signals_raise(handler: _FirstSignalRaises):
     """While a verb runs, the first SIGINT, SIGTERM or SIGHUP raises (_FirstSignalRaises), so its
     logs and files close as they do for Ctrl-C; the previous handlers come back afterwards. A
-    signal the process was started ignoring stays ignored (`nohup`, a shell's background job)."""
+    signal the process was started ignoring stays ignored (`nohup`, a shell's background job).
+    The first signal may land while the handlers go in (run_verb catches it there); once the verb
+    has returned, a signal while they come out is dropped: its exit status is decided."""
     if threading.current_thread() is not threading.main_thread():
         yield None
         return
-    handler = _FirstSignalRaises()
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, *_TERMINATING)
-           if signal.getsignal(s) is not signal.SIG_IGN}
-    old_hook, sys.unraisablehook = sys.unraisablehook, handler.swallowed
+    old = {}
+    old_hook = sys.unraisablehook
     try:
+        for s in (signal.SIGINT, *_TERMINATING):
+            if signal.getsignal(s) is not signal.SIG_IGN:
+                old[s] = signal.signal(s, handler)
+        sys.unraisablehook = handler.swallowed
         yield handler
     finally:
+        handler.closed = True
         sys.unraisablehook = old_hook
         for s, h in old.items():
             signal.signal(s, h)
@@ -202,8 +208,20 @@ def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
 def run_verb(verb: str, argv: list[str]) -> int:
     """Run one verb's main(argv) under the exit-status convention (module docstring); the signal
     handlers stay until its exit line is printed (a second Ctrl-C is ignored meanwhile)."""
-    with _terminating_signals_raise() as handler:
-        return _exit_status(verb, argv, handler)
+    try:
+        with _terminating_signals_raise(_FirstSignalRaises()) as handler:
+            return _exit_status(verb, argv, handler)
+    except (KeyboardInterrupt, Interrupted) as exc:    # it landed while the handlers went in
+        return _interrupted_status(verb, exc)
+
+
+def _interrupted_status(verb: str, exc: BaseException) -> int:
+    """The one line and the exit status (128 + signum) of a verb ended by a signal."""
+    if isinstance(exc, Interrupted):
+        print(f"forksim {verb}: terminated ({signal.Signals(exc.signum).name})", file=sys.stderr)
+        return 128 + exc.signum
+    print(f"forksim {verb}: interrupted", file=sys.stderr)
+    return 128 + signal.SIGINT
 
 
 def _exit_status(verb: str, argv: list[str], handler: _FirstSignalRaises | None = None) -> int:
@@ -234,13 +252,8 @@ def _exit_status(verb: str, argv: list[str], handler: _FirstSignalRaises | None 
             _quiet_stdout()         # the interpreter's last flush would fail again, with a traceback
         print(f"forksim {verb}: error: {_os_error_line(exc)}", file=sys.stderr)
         return 1
-    except Interrupted as exc:
-        name = signal.Signals(exc.signum).name
-        print(f"forksim {verb}: terminated ({name})", file=sys.stderr)
-        return 128 + exc.signum
-    except KeyboardInterrupt:
-        print(f"forksim {verb}: interrupted", file=sys.stderr)
-        return 128 + signal.SIGINT
+    except (Interrupted, KeyboardInterrupt) as exc:
+        return _interrupted_status(verb, exc)
     except SystemExit as exc:   # argparse's --help (0), or a verb that exits itself
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
 
