@@ -8,14 +8,22 @@ ground, climb, two square edges, a rock garden, a descent, a 0.5 m drop), the au
 on the air spring, 60 s at 5 m/s, standing, 3-D. (Physics changes still change its trajectory;
 what it measures is the cost of a step.)
 
-The bare loop is the same compiled bike + rider with the fork as a native MuJoCo linear
-spring-damper (joint stiffness and damping near the air spring's rate at sag, no damper, no
-coupling); it runs the same kernel (forksim.bike.kernel.pre_step: tyres, control, forces,
-telemetry rows) on the same Step bundle, since without tyres the bike cannot stand, and writes
-no log. So
+The bare loop is the same compiled bike + rider without the fork's step: it runs the same
+kernel (forksim.bike.kernel.pre_step: tyres, control, forces, telemetry rows) on the same Step
+bundle with the fork left out, since without tyres the bike cannot stand, and writes no log. Its
+fork is the ride's own fork forces replayed: the unlogged ride's fork step leaves two numbers a
+step in MuJoCo (the fork dof's qfrc_applied and dof_damping, forksim.fork.coupling's law), one
+recording ride keeps them, and the bare loop writes them back after each pre_step. So it rides
+the unlogged ride's trajectory bit for bit (checked: the same final state), and the tyres and the
+rider's control do the very work they do in the ride. The two writes' own cost is measured by a
+copy of the loop that writes each twice (idempotent: the same trajectory) and taken off. So
 
-    fork step + damper  = unlogged ride - bare loop      (target <= 2.5 us a step)
-    logging             = logged ride - unlogged ride     (target <= 3 us a step)
+    fork step + damper  = unlogged ride - (replayed bare loop - its writes)   (target <= 2.5 us a step)
+    logging             = logged ride - unlogged ride                          (target <= 3 us a step)
+
+A second bare loop, the fork as a native MuJoCo linear spring-damper (joint stiffness and damping
+near the air spring's rate at sag), rides its own trajectory; the fork's cost over it is printed
+as a cross-check (how much a different trajectory moves the tyres' and the control's cost).
 
 per step of the stepping loop (setup excluded: the model, terrain and bundles are built before
 the clock starts, for both; the log's final flush and close are outside it too), summed over the
@@ -43,6 +51,7 @@ from forksim.bike.config import RideConfig
 from forksim.bike.logpump import BLOCK_STEPS
 from forksim.bike.ride import RideRun, load_kernels, run_ride
 from forksim.bike.setup import Ride
+from forksim.bike.telemetry import FORK_FIELDS
 from forksim.terrain import parse_spec
 
 PINNED_TERRAIN = {
@@ -73,8 +82,9 @@ def pinned_config(duration_s: float | None = None) -> RideConfig:
     return RideConfig(terrain=parse_spec(PINNED_TERRAIN, source="benchmarks/bench_ride.py"), **fields)
 
 
-def _bare_loop_cpu(cfg: RideConfig) -> tuple[float, list[float]]:
-    """CPU s of the bare loop's steps (set up first, untimed), and of each pass of BLOCK_STEPS."""
+def _native_loop_cpu(cfg: RideConfig) -> tuple[float, list[float]]:
+    """CPU s of the native-fork bare loop's steps (set up first, untimed), and of each pass of
+    BLOCK_STEPS."""
     ride = Ride(cfg, native_fork=NATIVE_FORK)
     m, d, n_steps = ride.model, ride.data, cfg.n_steps
     rows = np.zeros((n_steps, kn.N_KCOLS))
@@ -94,16 +104,81 @@ def _bare_loop_cpu(cfg: RideConfig) -> tuple[float, list[float]]:
     return time.process_time() - c0, passes
 
 
-def _ride_cpu(cfg: RideConfig, logged: bool) -> tuple[float, float, list[float]]:
+def _fork_dof(ride: Ride) -> int:
+    return int(ride.model.joint("fork").dofadr[0])
+
+
+def record_fork_forces(cfg: RideConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The ride's stepping loop (RideRun's, compiled fork, no log), untimed, keeping after each
+    pre_step the fork dof's qfrc_applied and dof_damping: (forces, dampings, final qpos)."""
+    ride = Ride(cfg)
+    coupling = ride.make_coupling(fast=True)
+    m, d, n_steps = ride.model, ride.data, cfg.n_steps
+    dof = _fork_dof(ride)
+    rows = np.zeros((n_steps, kn.N_KCOLS))
+    fork_rows = np.zeros((n_steps, len(FORK_FIELDS) + len(ride.damper.state_names)))
+    bundle = ride.step_bundle(rows, fork_rows, fork=coupling.compiled())
+    load_kernels(bundle)
+    force, damping = np.zeros(n_steps), np.zeros(n_steps)
+    for n0 in range(0, n_steps, BLOCK_STEPS):
+        end = min(n0 + BLOCK_STEPS, n_steps)
+        for n in range(n0, end):
+            mujoco.mj_step1(m, d)
+            if kn.pre_step(n, bundle) != kn.OK:
+                raise RuntimeError(f"recording ride stopped at step {n}")
+            force[n], damping[n] = d.qfrc_applied[dof], m.dof_damping[dof]
+            mujoco.mj_step2(m, d)
+        coupling.finish_step(end - 1, fork_rows[end - 1])   # as RideRun does at a pass's end
+    return force, damping, d.qpos.copy()
+
+
+def _replayed_loop_cpu(cfg: RideConfig, force: np.ndarray, damping: np.ndarray,
+                       twice: bool) -> tuple[list[float], np.ndarray]:
+    """CPU s of each pass of the bare loop replaying the recorded fork forces (each written twice
+    when `twice`), and its final qpos."""
+    ride = Ride(cfg)
+    m, d, n_steps = ride.model, ride.data, cfg.n_steps
+    dof = _fork_dof(ride)
+    bundle = ride.step_bundle(np.zeros((n_steps, kn.N_KCOLS)), np.zeros((1, 1)))
+    load_kernels(bundle)
+    pre, step1, step2 = kn.pre_step, mujoco.mj_step1, mujoco.mj_step2
+    qfrc, dof_damping = d.qfrc_applied, m.dof_damping
+    passes = []
+    for n0 in range(0, n_steps, BLOCK_STEPS):
+        steps = range(n0, min(n0 + BLOCK_STEPS, n_steps))
+        p0 = time.process_time()
+        if twice:
+            for n in steps:
+                step1(m, d)
+                if pre(n, bundle) != kn.OK:
+                    raise RuntimeError(f"bare loop stopped at step {n}")
+                qfrc[dof] = force[n]
+                dof_damping[dof] = damping[n]
+                qfrc[dof] = force[n]
+                dof_damping[dof] = damping[n]
+                step2(m, d)
+        else:
+            for n in steps:
+                step1(m, d)
+                if pre(n, bundle) != kn.OK:
+                    raise RuntimeError(f"bare loop stopped at step {n}")
+                qfrc[dof] = force[n]
+                dof_damping[dof] = damping[n]
+                step2(m, d)
+        passes.append(time.process_time() - p0)
+    return passes, d.qpos.copy()
+
+
+def _ride_cpu(cfg: RideConfig, logged: bool) -> tuple[float, float, list[float], np.ndarray]:
     """(CPU s of the whole ride, setup and closing the log included; CPU s of its stepping loop,
-    RideRun.stepping_cpu_s: the passes and their log pumps; each pass's CPU s)."""
+    RideRun.stepping_cpu_s: the passes and their log pumps; each pass's CPU s; the final qpos)."""
     with tempfile.TemporaryDirectory(prefix="forksim-bench-") as tmp:
         path = os.path.join(tmp, "bench.mcap") if logged else None
         c0 = time.process_time()
         run = RideRun(Ride(cfg), log_path=path, progress=False)
         run.run()
         total = time.process_time() - c0
-    return total, run.stepping_cpu_s, run.pass_cpu_s
+    return total, run.stepping_cpu_s, run.pass_cpu_s, run.ride.data.qpos.copy()
 
 
 def first_ride_s() -> tuple[float, float]:
@@ -127,27 +202,35 @@ def run(quick: bool) -> list[dict]:
     run_ride(pinned_config(0.2), progress=False)  # load the compiled kernels once
     cfg = pinned_config(duration)
     n = cfg.n_steps
-    best = dict(logged=np.inf, logged_loop=np.inf, unlogged_loop=np.inf, bare=np.inf)
+    force, damping, _ = record_fork_forces(cfg)
+    best = dict(logged=np.inf, logged_loop=np.inf, unlogged_loop=np.inf, native=np.inf)
     # per pass of steps, the least CPU any round took: the same simulated second in every round,
     # so interference (a shared machine) is filtered second by second rather than ride by ride
-    passes = dict(logged=None, unlogged=None, bare=None)
+    passes = dict(logged=None, unlogged=None, replayed=None, replayed_twice=None, native=None)
 
     def keep(name, p):
         passes[name] = np.array(p) if passes[name] is None else np.minimum(passes[name], p)
 
     for _ in range(rounds):
-        total, loop, p = _ride_cpu(cfg, logged=True)
+        total, loop, p, _ = _ride_cpu(cfg, logged=True)
         best["logged"], best["logged_loop"] = min(best["logged"], total), min(best["logged_loop"], loop)
         keep("logged", p)
-        _, loop, p = _ride_cpu(cfg, logged=False)
+        _, loop, p, ride_end = _ride_cpu(cfg, logged=False)
         best["unlogged_loop"] = min(best["unlogged_loop"], loop)
         keep("unlogged", p)
-        loop, p = _bare_loop_cpu(cfg)
-        best["bare"] = min(best["bare"], loop)
-        keep("bare", p)
+        for twice in (False, True):
+            p, bare_end = _replayed_loop_cpu(cfg, force, damping, twice)
+            if not np.array_equal(bare_end, ride_end):
+                raise RuntimeError("the replayed bare loop left the ride's trajectory")
+            keep("replayed_twice" if twice else "replayed", p)
+        loop, p = _native_loop_cpu(cfg)
+        best["native"] = min(best["native"], loop)
+        keep("native", p)
     us = {k: v / n * 1e6 for k, v in best.items()}
     per_pass = {k: float(np.sum(v)) / n * 1e6 for k, v in passes.items()}
-    fork_us = per_pass["unlogged"] - per_pass["bare"]
+    writes_us = per_pass["replayed_twice"] - per_pass["replayed"]
+    bare_us = per_pass["replayed"] - writes_us
+    fork_us = per_pass["unlogged"] - bare_us
     log_us = per_pass["logged"] - per_pass["unlogged"]
     rows = [
         {"name": f"pinned ride ({duration:g} s, auto fork, 3-D, logged): real-time factor (CPU, incl. setup)",
@@ -157,16 +240,18 @@ def run(quick: bool) -> list[dict]:
         {"name": "  sum of best passes", "value": per_pass["logged"], "unit": "us"},
         {"name": "unlogged ride: CPU per step (loop; best round)", "value": us["unlogged_loop"], "unit": "us"},
         {"name": "  sum of best passes", "value": per_pass["unlogged"], "unit": "us"},
-        {"name": "bare loop (native linear fork, same kernel): CPU per step (best round)", "value": us["bare"],
-         "unit": "us"},
-        {"name": "  sum of best passes", "value": per_pass["bare"], "unit": "us"},
+        {"name": "bare loop (the ride's fork forces replayed, its trajectory): CPU per step (best passes)",
+         "value": per_pass["replayed"], "unit": "us"},
+        {"name": "  its two writes a step (the loop writing each twice, less once)", "value": writes_us, "unit": "us"},
+        {"name": "  without them", "value": bare_us, "unit": "us"},
         {"name": "fork step + damper over the bare loop (best passes; target <= 2.5)", "value": fork_us, "unit": "us"},
         {"name": "logging over the unlogged ride (best passes; target <= 3)", "value": log_us, "unit": "us"},
-        {"name": "unlogged ride / bare loop (best passes)", "value": per_pass["unlogged"] / per_pass["bare"],
-         "unit": "x"},
-        {"name": "logged ride / bare loop (best passes)", "value": per_pass["logged"] / per_pass["bare"], "unit": "x"},
-        {"name": "bare loop: real-time factor (CPU, best passes)", "value": 1e6 * cfg.dt_s / per_pass["bare"],
-         "unit": "x"},
+        {"name": "unlogged ride / bare loop (best passes)", "value": per_pass["unlogged"] / bare_us, "unit": "x"},
+        {"name": "logged ride / bare loop (best passes)", "value": per_pass["logged"] / bare_us, "unit": "x"},
+        {"name": "bare loop: real-time factor (CPU, best passes)", "value": 1e6 * cfg.dt_s / bare_us, "unit": "x"},
+        {"name": "cross-check, native linear fork (its own trajectory): CPU per step (best passes)",
+         "value": per_pass["native"], "unit": "us"},
+        {"name": "  fork step + damper over it", "value": per_pass["unlogged"] - per_pass["native"], "unit": "us"},
         {"name": f"(best of {rounds} interleaved rounds)", "value": rounds, "unit": "rounds"},
     ]
     if not quick:
