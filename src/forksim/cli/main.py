@@ -95,12 +95,14 @@ class _FirstSignalRaises:
 
 
 @contextlib.contextmanager
-def _terminating_signals_raise(handler: _FirstSignalRaises):
+def _terminating_signals_raise(handler: _FirstSignalRaises, restore: bool = True):
     """While a verb runs, the first SIGINT, SIGTERM or SIGHUP raises (_FirstSignalRaises), so its
-    logs and files close as they do for Ctrl-C; the previous handlers come back afterwards. A
-    signal the process was started ignoring stays ignored (`nohup`, a shell's background job).
-    The first signal may land while the handlers go in (run_verb catches it there); once the verb
-    has returned, a signal while they come out is dropped: its exit status is decided."""
+    logs and files close as they do for Ctrl-C; the previous handlers come back afterwards
+    (restore; without it, for the command line's entry, the handler stays and drops every later
+    signal until the process ends). A signal the process was started ignoring stays ignored
+    (`nohup`, a shell's background job). The first signal may land while the handlers go in
+    (run_verb catches it there); once the verb has returned, a later one is dropped: its exit
+    status is decided."""
     if threading.current_thread() is not threading.main_thread():
         yield None
         return
@@ -115,8 +117,9 @@ def _terminating_signals_raise(handler: _FirstSignalRaises):
     finally:
         handler.closed = True
         sys.unraisablehook = old_hook
-        for s, h in old.items():
-            signal.signal(s, h)
+        if restore:
+            for s, h in old.items():
+                signal.signal(s, h)
 
 
 @contextlib.contextmanager
@@ -205,11 +208,12 @@ def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
     return None
 
 
-def run_verb(verb: str, argv: list[str]) -> int:
+def run_verb(verb: str, argv: list[str], *, restore_signals: bool = True) -> int:
     """Run one verb's main(argv) under the exit-status convention (module docstring); the signal
-    handlers stay until its exit line is printed (a second Ctrl-C is ignored meanwhile)."""
+    handlers stay until its exit line is printed (a second Ctrl-C is ignored meanwhile), and
+    after it unless restore_signals (_terminating_signals_raise)."""
     try:
-        with _terminating_signals_raise(_FirstSignalRaises()) as handler:
+        with _terminating_signals_raise(_FirstSignalRaises(), restore_signals) as handler:
             return _exit_status(verb, argv, handler)
     except (KeyboardInterrupt, Interrupted) as exc:    # it landed while the handlers went in
         return _interrupted_status(verb, exc)
@@ -258,16 +262,19 @@ def _exit_status(verb: str, argv: list[str], handler: _FirstSignalRaises | None 
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, *, restore_signals: bool = True) -> int:
+    """`forksim <argv>`: its exit status. The signal handlers a verb runs under come back out
+    afterwards unless restore_signals is False (the command line's entry, which then ignores every
+    signal until it exits)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        return _dispatch(argv)
+        return _dispatch(argv, restore_signals)
     except BrokenPipeError:
         _quiet_stdout()
         return EXIT_BROKEN_PIPE
 
 
-def _dispatch(argv: list[str]) -> int:
+def _dispatch(argv: list[str], restore_signals: bool = True) -> int:
     if not argv:            # no verb: usage, so the usage goes to stderr (stdout is for results)
         print(_usage(), file=sys.stderr)
         return 2
@@ -284,11 +291,11 @@ def _dispatch(argv: list[str]) -> int:
     if verb not in verbs():
         print(f"forksim: error: {verb}: unknown verb; choose from {', '.join(verbs())}", file=sys.stderr)
         return 2
-    return run_verb(verb, rest)
+    return run_verb(verb, rest, restore_signals=restore_signals)
 
 
 def entry() -> None:
-    code = main()
+    code = main(restore_signals=False)     # the verb's handler stays, dropping signals, until the next lines
     # The verb has returned and closed what it wrote: its status is decided. A signal that lands
     # now, in the interpreter's teardown, must not turn that exit into a death by signal (seen: a
     # finished ride ending -2 on a late Ctrl-C).
