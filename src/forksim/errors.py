@@ -98,8 +98,20 @@ class SimulationDiverged(ForksimError):
     def __init__(self, time_s: float, cause: str, component: str | None = None, *, telemetry=None):
         self.time_s, self.cause, self.component = time_s, cause, component
         self.telemetry = telemetry
-        where = f"{component}: " if component else ""
-        super().__init__(f"simulation diverged at t = {time_s:.4f} s: {where}{cause}")
+        super().__init__(self._message())
+
+    def _message(self) -> str:
+        where = f"{self.component}: " if self.component else ""
+        return f"simulation diverged at t = {self.time_s:.4f} s: {where}{self.cause}"
+
+
+class RiderCrashed(SimulationDiverged):
+    """The ride ended in a crash: the bike fell over or flipped (the kernel's lean and pitch
+    limits). The numbers are sound, the rider is down; it is a SimulationDiverged so that every
+    caller ends the ride the same way (its log's outcome is `diverged`, with this cause)."""
+
+    def _message(self) -> str:
+        return f"the rider crashed at t = {self.time_s:.4f} s: {self.cause}"
 
 
 class DamperError(ForksimError):

@@ -154,3 +154,21 @@ def test_a_ride_that_runs_its_time_says_finished():
 def test_a_start_past_the_course_end_is_refused():
     with pytest.raises(ParameterError, match="past the end of the course"):
         run_ride(RideConfig(terrain="drop-0.3", start_x_m=95.0, duration_s=1.0), progress=False)
+
+
+@pytest.mark.slow
+def test_a_fall_is_a_crash_not_a_divergence(tmp_path, capsys):
+    # a tester's finding: a linear fork sent through the rock garden at 15 m/s unpowered falls at
+    # ~4.3 s, and the line said "simulation diverged"; the numbers were sound, the rider was down
+    out = tmp_path / "fall.mcap"
+    code = cli_main(["ride", "--terrain", "rock-garden", "--fork", "linear", "--speed-m-s", "15", "--power-w", "0",
+                     "--duration-s", "8", "--no-progress", "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 1
+    assert len(err) == 1 and err[0].startswith("forksim ride: error: the rider crashed at t = "), err
+    assert "bike fallen" in err[0] or "bike flipped" in err[0]
+    log = flog.read(partial_path(out))
+    assert log.completion.outcome == "diverged"        # log format 2: a crash is a divergence there
+    lean = np.degrees(np.abs(log.channels["/bike"]["lean_rad"]))
+    pitch = np.degrees(np.abs(log.channels["/bike"]["pitch_rad"]))
+    assert max(lean.max(), pitch.max()) > 45.0         # it was falling when the ride stopped

@@ -126,6 +126,8 @@ STATUS_TEXT = {NONFINITE: ("bike", "non-finite state"),
                MUJOCO_BAD: ("MuJoCo", "non-finite forces or state (MuJoCo found NaN/Inf in qpos, qvel or qacc "
                                       "and reset)"),
                FLIPPED: ("rider", "bike flipped (|pitch| > 60 deg: over the bar or looped out)")}
+#: The statuses that are a crash, not a numerical failure (forksim.errors.RiderCrashed).
+CRASHES = (FALLEN, FLIPPED)
 
 
 # --- bundles -----------------------------------------------------------------------------------

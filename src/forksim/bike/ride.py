@@ -43,7 +43,7 @@ from forksim.bike.logpump import BLOCK_STEPS, LogPump, completion_of
 from forksim.bike.metadata import ride_metadata
 from forksim.bike.setup import Ride
 from forksim.bike.telemetry import FORK_FIELDS, make_telemetry
-from forksim.errors import DamperError, ParameterError, SimulationDiverged
+from forksim.errors import DamperError, ParameterError, RiderCrashed, SimulationDiverged
 from forksim.log import format as fmt
 from forksim.log.format import END_OF_COURSE, FINISHED
 from forksim.progress import bar as progress_bar
@@ -137,7 +137,7 @@ class RideRun:
             n_done = self._n_safe if self._n_safe is not None else self._n_before(exc.time_s)
             tel = self._telemetry(n_done)
             self._close(logger, writer, bar, n_done, completion_of(n_done, config.dt_s, exc))
-            raise SimulationDiverged(exc.time_s, exc.cause, exc.component, telemetry=tel) from None
+            raise type(exc)(exc.time_s, exc.cause, exc.component, telemetry=tel) from None
         except DamperError as exc:
             n_done = self._n_before(exc.time_s)
             tel = self._telemetry(n_done)
@@ -233,7 +233,8 @@ class RideRun:
         component, cause = kn.STATUS_TEXT[status]
         # MuJoCo reset the state during step n-1 when the kernel sees its warning at step n
         t = (n - 1) * dt if status == kn.MUJOCO_BAD else n * dt
-        return SimulationDiverged(max(t, 0.0), cause, component=component)
+        crashed = RiderCrashed if status in kn.CRASHES else SimulationDiverged
+        return crashed(max(t, 0.0), cause, component=component)
 
     def _n_before(self, time_s: float) -> int:
         """Steps whose every row is complete before a failure at time_s (the failing step's
