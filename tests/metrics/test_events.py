@@ -215,3 +215,17 @@ def test_the_summary_reads_a_still_fork_on_a_3_s_ride_as_locked_all_the_time():
     assert s["locked_fraction"] == 1.0          # was 0.95: the first 150 ms counted as moving
     short = {k: {f: v[:100] for f, v in c.items()} for k, c in tel.items()}
     assert summarize(short, {"travel_m": 0.12, "dt_s": DT})["locked_fraction"] is None
+
+
+def test_the_summary_reads_the_peak_force_as_the_comparison_does():
+    # the ride summary took the largest signed sample and the comparison the largest |sample|: a
+    # fork pulled harder in rebound (a top-out) than it pushed read differently in the two
+    from forksim.metrics.summary import summarize
+
+    n = 3000
+    t = np.arange(n) * DT
+    force = np.where(t < 1.0, 300.0, -50.0)
+    force[2000] = -900.0                        # the top-out's pull
+    tel = {"/fork": {"t_s": t, "travel_m": np.full(n, 0.03), "force_n": force},
+           "/bike": {"t_s": t, "x_m": 5.0 * t, "y_m": np.zeros(n), "lean_rad": np.zeros(n)}}
+    assert summarize(tel, {"travel_m": 0.12, "dt_s": DT})["peak_fork_force_n"] == 900.0

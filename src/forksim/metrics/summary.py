@@ -12,6 +12,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from forksim.metrics import events as ev
+from forksim.metrics import measures
 
 #: Stayed upright: |lean| never above this (a trail rider rarely leans past ~30 deg on a straight course).
 UPRIGHT_LEAN_RAD = math.radians(30.0)
@@ -50,10 +51,10 @@ def summarize(telemetry: Mapping[str, Mapping[str, np.ndarray]], config: Mapping
         "upright": bool(max_lean <= UPRIGHT_LEAN_RAD),
         "on_course": bool(max_y <= ON_COURSE_M),
         "max_travel_mm": float(ft.max() * 1000.0) if ft.size else 0.0,
-        "travel_used_fraction": float(ft.max() / travel_m) if ft.size else 0.0,
+        "travel_used_fraction": measures.travel_used_fraction(ft, travel_m) if ft.size else 0.0,
         "bottom_outs": ev.bottom_outs(ft, travel_m),
         "top_outs": int(ev.top_out_starts(ft).size),
-        "peak_fork_force_n": float(ff.max()) if ff.size else 0.0,
+        "peak_fork_force_n": measures.peak_abs(ff),      # the comparison's reading of the same peak
         "locked_fraction": ev.locked_fraction(fork["t_s"], ft),   # of the samples the rule judges
     }
     tire = telemetry.get("/tire")
