@@ -263,6 +263,31 @@ def test_a_salvage_with_a_gap_verifies_the_samples_it_kept(ride, tmp_path, capfd
             Expect(0, check=kept_samples_identical), extra_roots=())
 
 
+def test_a_killed_salvage_with_a_gap_re_runs_to_its_last_sample(ride, tmp_path, capfd):
+    """A log without its completion marker (the writer killed) and with a chunk mid-ride skipped:
+    `replay --verify` re-runs as far as its samples span (it re-ran as many steps as it held
+    samples, 1.5 s of a 2.5 s log, and called every channel different)."""
+    chunks = [r for r in _records(ride["raw"]) if r[2] == 0x06]
+    s, e, _ = chunks[2]
+    write(tmp_path / "ride.mcap", _flipped(ride["raw"], (s + e) // 2, 3)[:chunks[3][1] + 100])
+    attempt(CLS, "a killed log with a chunk mid-ride: recover", ["recover", "ride.mcap", "-o", "fixed.mcap"], capfd,
+            tmp_path, Expect(0, ("1 corrupt chunk(s) skipped",), stderr_lines=0, quiet_ok=True), extra_roots=())
+    assert forksim.log.read(tmp_path / "fixed.mcap").completion is None
+
+    def kept_samples_identical(r):
+        verify = json.loads(r.out)["verify"]
+        bad = [f"{k}: {v['detail']}" for k, v in verify.items() if not v["identical"]]
+        if bad:
+            return "; ".join(bad)
+        if "of the re-run's 2500 to its last" not in verify["/fork"]["detail"]:
+            return verify["/fork"]["detail"]
+        return None
+
+    attempt(CLS, "a killed salvage with a gap: replay --verify", ["replay", "fixed.mcap", "--verify", "--json",
+                                                                "--no-progress", "--allow-incomplete"], capfd,
+            tmp_path, Expect(0, check=kept_samples_identical), extra_roots=())
+
+
 def test_issue_a_corrupt_attachment_fails_replay_verify_and_is_not_rewritten(ride, tmp_path, capfd):
     """Issue 13: attachment CRCs were not checked: a corrupt attachment passed `replay --verify`
     and `recover` rewrote it under a fresh CRC."""

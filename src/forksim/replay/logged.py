@@ -196,8 +196,13 @@ def rerun_config(log: RideLog, *, steps: int | None = None):
         raise LogError(f"{log.path}: its stored configuration does not build a ride: {exc}") from None
 
 
-def _steps_held(log: RideLog) -> int:
-    return max((ch["t_ns"].size for ch in log.channels.values()), default=0)
+def _steps_held(log: RideLog, dt_s: float) -> int:
+    """The steps a log without a marker shows the ride took: its channels' time spans in steps
+    (each channel's first sample is the ride's first step's), not their sample counts, which a gap
+    recover left inside (a skipped chunk the ride went through) would cut short."""
+    spans = [int(round((ch["t_ns"][-1] - ch["t_ns"][0]) * 1e-9 / dt_s)) + 1
+             for ch in log.channels.values() if ch["t_ns"].size]
+    return max(spans, default=0)
 
 
 def _spec_checks(log: RideLog, metadata: dict) -> list[ChannelCheck]:
@@ -261,11 +266,13 @@ def verify(log: RideLog, *, progress: bool = True) -> list[ChannelCheck]:
     whole = complete(log)
     # as many steps as the ride did: all of them for a whole ride or a diverged one (which must
     # diverge again), as its marker says for another (a gap a salvage left is not the ride's end),
-    # as many as the log holds without a marker (its writer was killed)
+    # as many as the log's samples span without a marker (its writer was killed)
     if whole or (log.completion is not None and log.completion.outcome == fmt.DIVERGED):
         steps = None
+    elif log.completion is not None:
+        steps = log.completion.steps
     else:
-        steps = log.completion.steps if log.completion is not None else _steps_held(log)
+        steps = _steps_held(log, rerun_config(log).dt_s)
     config = rerun_config(log, steps=steps)
     metadata, ended = {}, None
     try:
