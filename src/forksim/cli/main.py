@@ -272,6 +272,9 @@ def main(argv: list[str] | None = None, *, restore_signals: bool = True) -> int:
     except BrokenPipeError:
         _quiet_stdout()
         return EXIT_BROKEN_PIPE
+    except KeyboardInterrupt:       # Ctrl-C before a verb's handlers went in (finding the verbs)
+        print("forksim: interrupted", file=sys.stderr)
+        return 128 + signal.SIGINT
 
 
 def _dispatch(argv: list[str], restore_signals: bool = True) -> int:
