@@ -1,3 +1,3 @@
-from forksim.cli.main import entry
+from forksim.cli._launch import entry
 
 entry()

@@ -180,3 +180,27 @@ def test_a_signal_while_the_handlers_change_is_one_line_or_dropped(tmp_path, sig
                           timeout=120, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert proc.returncode == code, (proc.returncode, proc.stderr)
     assert proc.stderr.strip().splitlines() == ([word] if word else []), proc.stderr
+
+
+@pytest.mark.parametrize("start", ["from forksim.cli._launch import entry\nsys.meta_path.insert(0, Hook())\nentry()\n",
+                                   "import runpy\nsys.meta_path.insert(0, Hook())\n"
+                                   "runpy.run_module('forksim', run_name='__main__')\n"], ids=["console script", "python -m"])
+@pytest.mark.parametrize("sig,code,word", [(signal.SIGINT, 130, "forksim: interrupted"),
+                                           (signal.SIGTERM, 143, "forksim: terminated (SIGTERM)")])
+def test_a_signal_while_the_command_imports_its_cli_is_one_line(tmp_path, start, sig, code, word):
+    # a tester's finding: a signal in the command's first ~50 ms (forksim.cli.main's imports, before
+    # any handler) was a KeyboardInterrupt traceback, or a silent death by SIGTERM. The console
+    # script's entry (forksim.cli._launch) puts handlers in first; here the signal is sent from an
+    # import hook as forksim.cli.main starts to import, so it lands there every time.
+    script = ("import os, signal, sys\n"
+              "class Hook:\n"
+              "    def find_spec(self, name, path=None, target=None):\n"
+              "        if name == 'forksim.cli.main':\n"
+              f"            os.kill(os.getpid(), {int(sig)})\n"
+              "        return None\n"
+              "sys.argv = ['forksim', 'paper', '--help']\n" + start)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path,
+                          timeout=120, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    assert proc.returncode == code, (proc.returncode, proc.stderr)
+    assert proc.stderr.strip().splitlines() == [word], proc.stderr
+

@@ -33,12 +33,11 @@ import sys
 import threading
 
 import forksim.cli as _cli_pkg
+from forksim.cli._launch import SIGNALS, interrupted_line
 from forksim.errors import ForksimError, Interrupted
 
 _NOT_VERBS = {"main", "common"}
 
-#: Signals that end a verb the way Ctrl-C does (closing what is open), exit status 128 + signum.
-_TERMINATING = tuple(s for s in (getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s)
 EXIT_BROKEN_PIPE = 128 + 13     # 141, SIGPIPE's number on every POSIX system
 
 
@@ -109,7 +108,7 @@ def _terminating_signals_raise(handler: _FirstSignalRaises, restore: bool = True
     old = {}
     old_hook = sys.unraisablehook
     try:
-        for s in (signal.SIGINT, *_TERMINATING):
+        for s in SIGNALS:
             if signal.getsignal(s) is not signal.SIG_IGN:
                 old[s] = signal.signal(s, handler)
         sys.unraisablehook = handler.swallowed
@@ -219,13 +218,12 @@ def run_verb(verb: str, argv: list[str], *, restore_signals: bool = True) -> int
         return _interrupted_status(verb, exc)
 
 
-def _interrupted_status(verb: str, exc: BaseException) -> int:
-    """The one line and the exit status (128 + signum) of a verb ended by a signal."""
-    if isinstance(exc, Interrupted):
-        print(f"forksim {verb}: terminated ({signal.Signals(exc.signum).name})", file=sys.stderr)
-        return 128 + exc.signum
-    print(f"forksim {verb}: interrupted", file=sys.stderr)
-    return 128 + signal.SIGINT
+def _interrupted_status(verb: str | None, exc: BaseException) -> int:
+    """Print the one line of a command ended by a signal (forksim.cli._launch.interrupted_line);
+    its exit status (128 + signum)."""
+    line, code = interrupted_line(verb, exc)
+    print(line, file=sys.stderr)
+    return code
 
 
 def _exit_status(verb: str, argv: list[str], handler: _FirstSignalRaises | None = None) -> int:
@@ -272,9 +270,8 @@ def main(argv: list[str] | None = None, *, restore_signals: bool = True) -> int:
     except BrokenPipeError:
         _quiet_stdout()
         return EXIT_BROKEN_PIPE
-    except KeyboardInterrupt:       # Ctrl-C before a verb's handlers went in (finding the verbs)
-        print("forksim: interrupted", file=sys.stderr)
-        return 128 + signal.SIGINT
+    except KeyboardInterrupt as exc:    # a signal before a verb's handlers went in (finding the verbs)
+        return _interrupted_status(None, exc)
 
 
 def _dispatch(argv: list[str], restore_signals: bool = True) -> int:
@@ -302,9 +299,9 @@ def entry() -> None:
     # The verb has returned and closed what it wrote: its status is decided. A signal that lands
     # now, in the interpreter's teardown, must not turn that exit into a death by signal (seen: a
     # finished ride ending -2 on a late Ctrl-C).
-    for s in (signal.SIGINT, *_TERMINATING):
+    for s in SIGNALS:
         signal.signal(s, signal.SIG_IGN)
-    if code in {128 + s for s in (signal.SIGINT, *_TERMINATING)}:
+    if code in {128 + s for s in SIGNALS}:
         # CPython marks an interrupt raised inside code that exec() runs from a string (dataclasses
         # build their methods so while a module imports) as unhandled, though the CLI caught it, and
         # ends the process by SIGINT instead of with this status (-2, not 130; measured: 2 exits in

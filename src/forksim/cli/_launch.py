@@ -1,0 +1,48 @@
+"""The `forksim` command's first code (the console script's and `python -m forksim`'s entry).
+
+It puts handlers on SIGINT, SIGTERM and SIGHUP before anything else is imported, so a signal in
+the command's first milliseconds (while forksim.cli.main and its standard-library imports load)
+ends it with one line and 128 + signum, as a signal during a verb does (forksim.cli.main), not
+with a KeyboardInterrupt traceback or a silent death by SIGTERM. What is left before this code
+runs is the interpreter's own start-up. Not a verb (its name starts with an underscore).
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+
+from forksim.errors import Interrupted
+
+#: Signals that end the command the way Ctrl-C does, exit status 128 + signum.
+SIGNALS = tuple(s for s in (signal.SIGINT, getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s)
+
+
+def interrupted_line(verb: str | None, exc: BaseException) -> tuple[str, int]:
+    """The one stderr line and the exit status (128 + signum) of a command ended by a signal:
+    KeyboardInterrupt is Ctrl-C, Interrupted carries its signal."""
+    who = f"forksim {verb}" if verb else "forksim"
+    if isinstance(exc, Interrupted):
+        return f"{who}: terminated ({signal.Signals(exc.signum).name})", 128 + exc.signum
+    return f"{who}: interrupted", 128 + signal.SIGINT
+
+
+def _raise(signum, frame):
+    raise KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
+
+
+def entry() -> None:
+    """The handlers (a signal the process was started ignoring stays ignored: `nohup`), then the
+    command (forksim.cli.main.entry), whose verb puts its own in."""
+    for s in SIGNALS:
+        if signal.getsignal(s) is not signal.SIG_IGN:
+            signal.signal(s, _raise)
+    try:
+        from forksim.cli.main import entry as command
+    except KeyboardInterrupt as exc:       # Interrupted too: it is one
+        for s in SIGNALS:
+            signal.signal(s, signal.SIG_IGN)
+        line, code = interrupted_line(None, exc)
+        print(line, file=sys.stderr)
+        sys.exit(code)
+    command()
