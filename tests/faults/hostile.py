@@ -15,6 +15,7 @@ import numpy as np
 #: fault name -> the member that misbehaves
 FAULTS = {
     "advance raises": "advance", "advance recursion": "advance", "advance memory": "advance",
+    "advance exits": "advance",
     "force raises": "force_n", "force NaN": "force_n", "force inf": "force_n", "force string": "force_n",
     "force None": "force_n", "force array": "force_n", "force huge": "force_n", "force numeric string": "force_n",
     "force bool": "force_n",
@@ -60,6 +61,8 @@ class Hostile:
             self.advance(dt_s, travel_m, rate_m_s)
         if self._now("advance memory"):
             raise MemoryError("valve table of 10**12 entries")
+        if self._now("advance exits"):
+            raise SystemExit(3)          # a plugin calling sys.exit(3)
 
     def force_n(self):
         f = self.c * self._v

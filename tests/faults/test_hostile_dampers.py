@@ -27,6 +27,7 @@ MID_RIDE = [
     ("advance raises", 0.3, ("advance()", "ZeroDivisionError")),
     ("advance recursion", 0.25, ("advance()", "RecursionError")),
     ("advance memory", 0.2, ("advance()", "MemoryError")),
+    ("advance exits", 0.25, ("advance()", "SystemExit")),          # was exit 3 and no line
     ("force raises", 0.3, ("force_n()", "KeyError")),
     ("force NaN", 0.3, ("force_n()", "nan")),
     ("force inf", 0.35, ("force_n()", "inf")),

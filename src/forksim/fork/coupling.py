@@ -694,7 +694,8 @@ class ForkCoupling:
             raise
         except ForksimError as e:
             raise DamperError(self.damper_name, time_s, f"{what}() failed: {e}") from e
-        except Exception as e:  # a user's plugin: one line, not its traceback
+        except (Exception, SystemExit) as e:  # a user's plugin: one line, not its traceback (a sys.exit()
+            # in it too: it would end the ride with its own status and no word; Ctrl-C stays Ctrl-C)
             raise DamperError(self.damper_name, time_s, f"{what}() raised {type(e).__name__}: {e}") from e
 
     def _damper_travel(self, x: float | None = None) -> float:
