@@ -229,3 +229,26 @@ def test_the_summary_reads_the_peak_force_as_the_comparison_does():
     tel = {"/fork": {"t_s": t, "travel_m": np.full(n, 0.03), "force_n": force},
            "/bike": {"t_s": t, "x_m": 5.0 * t, "y_m": np.zeros(n), "lean_rad": np.zeros(n)}}
     assert summarize(tel, {"travel_m": 0.12, "dt_s": DT})["peak_fork_force_n"] == 900.0
+
+
+def test_the_summary_reads_a_lockouts_valves_as_the_comparison_does():
+    # a tester's finding: `forksim ride --fork lockout` printed "lockout valve n/a, QR valve open
+    # n/a" while the comparison reports its blow-off as the QR valve and the lockout as shut the
+    # rest of the time (one rule now, forksim.metrics.events.valve_flags)
+    from forksim.metrics.summary import summarize
+
+    n = 3000
+    t = np.arange(n) * DT
+    blowoff = (np.arange(n) % 10 == 0).astype(float)          # open 10 % of the time
+    base = {"/fork": {"t_s": t, "travel_m": np.full(n, 0.03), "force_n": np.full(n, 600.0)},
+            "/bike": {"t_s": t, "x_m": 5.0 * t, "y_m": np.zeros(n), "lean_rad": np.zeros(n)}}
+    lockout = summarize({**base, "/damper": {"t_s": t, "blowoff_open": blowoff}}, {"travel_m": 0.12, "dt_s": DT})
+    assert lockout["qr_open_fraction"] == pytest.approx(0.1)
+    assert lockout["lock_valve_fraction"] == pytest.approx(0.9)
+    circuit = np.where(t < 1.0, 0.0, 1.0)                     # the electronic lockout's circuit: locked after 1 s
+    electronic = summarize({**base, "/damper": {"t_s": t, "locked_out": circuit, "blowoff_open": blowoff}},
+                           {"travel_m": 0.12, "dt_s": DT})
+    assert electronic["lock_valve_fraction"] == pytest.approx(2 / 3)
+    assert electronic["qr_open_fraction"] == pytest.approx(0.1)
+    linear = summarize({**base, "/damper": {"t_s": t, "force_n": np.zeros(n)}}, {"travel_m": 0.12, "dt_s": DT})
+    assert linear["lock_valve_fraction"] is None and linear["qr_open_fraction"] is None

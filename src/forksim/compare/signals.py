@@ -16,6 +16,7 @@ import numpy as np
 
 from forksim.compare.energy_signals import energy_channels
 from forksim.errors import ParameterError
+from forksim.metrics import events as ev
 
 #: Histogram bins, chosen: 2.5 mm over 0-200 mm (longer than any trail fork's
 # travel), and 50 mm/s over +-4 m/s shaft speed (a 1 m drop lands at ~3 m/s).
@@ -287,15 +288,7 @@ def signals_from_telemetry(tel: dict[str, dict[str, np.ndarray]], config, metada
     extra = {REAR_X: geo.course_x(bike["x_m"][k], pitch), REAR_FN: tire["rear_normal_n"][k],
              HANDS_SENSOR: hand_sensor, TORSO_SENSOR: torso_sensor, **energy_channels(tel, config, k, f, model, metadata)}
     pressures = {name: dmp[name][f] for name in dmp if name.startswith("p_") and name.endswith("_pa")}
-    locked = qr = None
-    if "locked_out" in dmp:            # the auto dampers and the electronic lockout log it
-        locked = dmp["locked_out"][f]
-    if "qr_open" in dmp:
-        qr = dmp["qr_open"][f]
-    elif "blowoff_open" in dmp:        # a lockout's blow-off valve plays the QR valve's part
-        qr = dmp["blowoff_open"][f]
-        if locked is None:             # the manual lockout: locked unless its blow-off is open
-            locked = 1.0 - qr
+    locked, qr = (None if v is None else v[f] for v in ev.valve_flags(dmp))
     return Signals(
         t_s=fork["t_s"][f], course_x_m=course_x, travel_m=travel, rate_m_s=fork["rate_m_s"][f],
         damper_force_n=fork["damper_force_n"][f], fork_force_n=fork["force_n"][f],

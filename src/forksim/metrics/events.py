@@ -151,6 +151,24 @@ def flag(values) -> np.ndarray:
     return np.asarray(values) > FLAG_ON
 
 
+def valve_flags(damper) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """(lockout valve shut, QR valve open) of a damper's logged state (its /damper fields, 0/1 per
+    sample; None where the damper has no such valve), for every figure of them (the ride summary,
+    the comparison): the auto dampers log both (`locked_out`, `qr_open`); a lockout's blow-off
+    valve (`blowoff_open`) plays the QR valve's part, and the manual lockout, which logs no
+    `locked_out`, is shut whenever its blow-off is not open; the electronic lockout logs its circuit
+    as `locked_out` and its blow-off."""
+    locked = np.asarray(damper["locked_out"], dtype=float) if "locked_out" in damper else None
+    qr = None
+    if "qr_open" in damper:
+        qr = np.asarray(damper["qr_open"], dtype=float)
+    elif "blowoff_open" in damper:
+        qr = np.asarray(damper["blowoff_open"], dtype=float)
+        if locked is None:
+            locked = 1.0 - qr
+    return locked, qr
+
+
 def locked_out(t_s, travel_m) -> np.ndarray:
     """Per sample: the fork is locked out, i.e. has not moved: its travel's range (max - min) over
     the past LOCKED_MIN_S (the samples from t - LOCKED_MIN_S to t) is under LOCKED_BAND_M, whatever

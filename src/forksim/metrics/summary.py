@@ -62,10 +62,6 @@ def summarize(telemetry: Mapping[str, Mapping[str, np.ndarray]], config: Mapping
         out["airtime_s"] = ev.airtime_s(tire["t_s"], tire["front_normal_n"], tire["rear_normal_n"])
         if "front_rim_n" in tire:
             out["rim_strikes"] = sum(ev.rim_strikes(tire[f"{w}_rim_n"]) for w in ev.RIM_WHEELS)
-    dm = telemetry.get("/damper", {})
-    for key, name in (("locked_out", "lock_valve_fraction"), ("qr_open", "qr_open_fraction")):
-        if key in dm and np.asarray(dm[key]).size:
-            out[name] = float(np.mean(ev.flag(dm[key])))
-        else:
-            out[name] = None
+    for values, name in zip(ev.valve_flags(telemetry.get("/damper", {})), ("lock_valve_fraction", "qr_open_fraction")):
+        out[name] = float(np.mean(ev.flag(values))) if values is not None and values.size else None
     return out
