@@ -244,7 +244,8 @@ def _exit_status(verb: str, argv: list[str], handler: _FirstSignalRaises | None 
                 raise               # a bug: its traceback is kept
             raise interrupt from None
     except ForksimError as exc:
-        print(f"forksim {verb}: error: {exc}", file=sys.stderr)
+        # a library message names its context ("ride: --start-x-m ..."): not twice when that is the verb
+        print(f"forksim {verb}: error: {str(exc).removeprefix(f'{verb}: ')}", file=sys.stderr)
         return exc.exit_code
     except BrokenPipeError:
         _quiet_stdout()

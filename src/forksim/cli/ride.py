@@ -154,6 +154,9 @@ def main(argv: list[str]) -> int:
     args = _parser().parse_args(argv)
     if args.no_log and args.out:
         raise UsageError("--no-log writes no log, so there is nothing to write to --out; give one of them", "--out")
+    if args.out and pathlib.Path(args.out).name.endswith(".partial.mcap"):
+        raise UsageError(f"{args.out}: a name ending in .partial.mcap is what a ride's log is called until it "
+                         "has finished; give the finished log's name", "--out")
     fork, params = _fork_and_params(args)
     config = RideConfig(terrain=args.terrain, seed=args.seed, fork=fork, params=params,
                         spring=args.spring, sag_fraction=args.sag, travel_m=args.travel_mm / 1000.0,
@@ -206,10 +209,8 @@ def _report_partial(log_path: str | None, exc: BaseException, as_json: bool) -> 
     """On stdout, where the log of a ride that did not finish is (the one stderr line is the error's)."""
     from forksim.log.writer import partial_path
 
-    if log_path is None or not partial_path(log_path).exists():
-        return
-    partial = str(partial_path(log_path))
-    if as_json:
+    partial = str(partial_path(log_path)) if log_path is not None and partial_path(log_path).exists() else None
+    if as_json:     # a machine reading stdout learns the ride failed, log or none (--no-log)
         print(json.dumps({"log": partial, "complete": False, "error": str(exc) or type(exc).__name__}))
-    else:
+    elif partial is not None:
         print(f"log (incomplete: {_why_incomplete(exc)}): {partial}")
