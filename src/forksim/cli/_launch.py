@@ -12,23 +12,7 @@ from __future__ import annotations
 import signal
 import sys
 
-from forksim.errors import Interrupted
-
-#: Signals that end the command the way Ctrl-C does, exit status 128 + signum.
-SIGNALS = tuple(s for s in (signal.SIGINT, getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s)
-
-
-def interrupted_line(verb: str | None, exc: BaseException) -> tuple[str, int]:
-    """The one stderr line and the exit status (128 + signum) of a command ended by a signal:
-    KeyboardInterrupt is Ctrl-C, Interrupted carries its signal."""
-    who = f"forksim {verb}" if verb else "forksim"
-    if isinstance(exc, Interrupted):
-        return f"{who}: terminated ({signal.Signals(exc.signum).name})", 128 + exc.signum
-    return f"{who}: interrupted", 128 + signal.SIGINT
-
-
-def _raise(signum, frame):
-    raise KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
+from forksim.cli._signals import SIGNALS, interrupted_line, raise_for
 
 
 def entry() -> None:
@@ -36,7 +20,7 @@ def entry() -> None:
     command (forksim.cli.main.entry), whose verb puts its own in."""
     for s in SIGNALS:
         if signal.getsignal(s) is not signal.SIG_IGN:
-            signal.signal(s, _raise)
+            signal.signal(s, raise_for)
     try:
         from forksim.cli.main import entry as command
     except KeyboardInterrupt as exc:       # Interrupted too: it is one

@@ -33,7 +33,7 @@ import sys
 import threading
 
 import forksim.cli as _cli_pkg
-from forksim.cli._launch import SIGNALS, interrupted_line
+from forksim.cli._signals import SIGNALS, interrupted_line
 from forksim.errors import ForksimError, Interrupted
 
 _NOT_VERBS = {"main", "common"}
@@ -219,7 +219,7 @@ def run_verb(verb: str, argv: list[str], *, restore_signals: bool = True) -> int
 
 
 def _interrupted_status(verb: str | None, exc: BaseException) -> int:
-    """Print the one line of a command ended by a signal (forksim.cli._launch.interrupted_line);
+    """Print the one line of a command ended by a signal (forksim.cli._signals.interrupted_line);
     its exit status (128 + signum)."""
     line, code = interrupted_line(verb, exc)
     print(line, file=sys.stderr)
