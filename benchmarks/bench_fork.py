@@ -30,11 +30,11 @@ _SLIDE = """<mujoco><option timestep="0.001" integrator="implicitfast"/><worldbo
 
 
 @numba.njit
-def _fork_steps(fork, xs, vs, qpos, qvel, damping, qfrc, qfrc_constraint, rows):
+def _fork_steps(fork, xs, vs, qpos, qvel, damping, qfrc, qfrc_constraint, xfrc, xmat, rows):
     for i in range(xs.shape[0]):
         qpos[0] = xs[i]
         qvel[0] = vs[i]
-        if fc.fork_step(fork, i, qpos, qvel, damping, qfrc, qfrc_constraint, rows) != fc.OK:
+        if fc.fork_step(fork, i, qpos, qvel, damping, qfrc, qfrc_constraint, xfrc, xmat, rows) != fc.OK:
             return False
     return True
 
@@ -83,7 +83,8 @@ def _modes(n: int, reps: int) -> list[dict]:
 
     def compiled():
         reset()
-        assert _fork_steps(fork, xs, vs, d.qpos, d.qvel, m.dof_damping, d.qfrc_applied, d.qfrc_constraint, rows)
+        assert _fork_steps(fork, xs, vs, d.qpos, d.qvel, m.dof_damping, d.qfrc_applied, d.qfrc_constraint,
+                           d.xfrc_applied, d.xmat, rows)
 
     def pairs():
         buf[:] = start

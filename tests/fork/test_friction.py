@@ -131,3 +131,29 @@ def test_a_fast_load_step_breaks_the_fork_out_at_the_breakout_force_at_the_same_
         slides_at[dt] = out["t_s"][np.flatnonzero(sliding)[0]]
         assert np.mean(np.abs(ff[sliding])) == pytest.approx(F_C, rel=0.02)
     assert abs(slides_at[1e-3] - slides_at[2.5e-4]) <= 1e-3 + 1e-9      # within the 1 ms step
+
+
+def _touchdown(dt_s, speed_m_s=4.4):
+    """The stand dropped onto its tyre at `speed_m_s` (a 1 m drop), the fork extended and at rest in
+    the air: at touchdown the tyre loads the lowers within a step, from nothing."""
+    rig = StandRig(LinearDamper(damping_n_s_m=1.0), air_spring_for_sag(), friction=FrictionParams(F_C, F_BRK),
+                   tire=TireParams(damping_n_s_m=0.0), timestep_s=dt_s)
+    rig.place(0.0, -0.02, sprung_velocity_m_s=-speed_m_s)
+    return rig.run(0.03)
+
+
+def test_a_touchdown_breaks_the_held_fork_out_within_the_step_the_tyre_load_arrives():
+    """The load a touchdown brings arrives within one step, which the last steps' rates cannot
+    foretell; the coupling adds the step's applied load on the lowers to the friction's predicted
+    end rate (forksim.fork.coupling), so the seal holds no more than F_brk on that step either and
+    the fork slides from the same instant at 1 ms as at 0.25 ms (extrapolating the rates alone, the
+    seal held 5.5 F_brk over the first loaded 1 ms step of the ride's 1 m drop)."""
+    slides_at = {}
+    for dt in (1e-3, 2.5e-4):
+        out = _touchdown(dt)
+        loaded = np.flatnonzero(out["tire_force_n"] > 0.0)
+        assert loaded.size and loaded[0] >= 2                 # the tyre met the ground during the run
+        assert np.max(np.abs(out["friction_force_n"])) <= 1.01 * F_BRK
+        sliding = out["rate_m_s"] > 10 * V_BRK
+        slides_at[dt] = out["t_s"][np.flatnonzero(sliding)[0]] - out["t_s"][loaded[0]]
+    assert abs(slides_at[1e-3] - slides_at[2.5e-4]) <= 1e-3 + 1e-9      # within the 1 ms step

@@ -744,7 +744,7 @@ def pre_step(n, st):
     # --- the fork, compiled mode (its Python mode runs after this call, in the same order) ---
     if st.fork.params[fc.PARAM.fast] != 0.0:
         s = fc.fork_step(st.fork, n, qpos, qvel, mj.dof_damping, mj.qfrc_applied, mj.qfrc_constraint,
-                         log.fork_rows)
+                         mj.xfrc_applied, mj.xmat, log.fork_rows)
         if s != fc.OK:
             return FORK_STATUS + s
     return OK

@@ -131,13 +131,15 @@ PARAM = named_indices("ForkParam", ("base_damping_n_s_m", "timestep_s", "range_l
                                     "stroke_lo_m", "stroke_hi_m", "substeps", "qpos_adr", "dof_adr", "fast",
                                     "friction_coulomb_n", "friction_breakout_n", "friction_breakout_m_s",
                                     "bumper_engage_m", "bumper_linear_n_m", "bumper_cubic_n_m3",
-                                    "inverse_mass_1_kg"))
+                                    "inverse_mass_1_kg", "lowers_body", "load_body_last", "axis_x", "axis_y",
+                                    "axis_z"))
 #: The coupling's own state, shared by both modes (the compiled mode's `fstate`): the seal
 #: friction's damping of the step being taken (its force is that times the step's end rate), the
 #: joint's rate at that step's start (the next step's predictor extrapolates from it), the step's
-#: mobility h and the friction-free rate change of the step before it (the friction's prediction).
+#: mobility h and the friction-free rate change of the step before it (the friction's prediction),
+#: and the applied load on the lowers at the last two steps' starts (NaN: none yet).
 FSTATE = named_indices("ForkState", ("friction_damping_n_s_m", "rate_prev_m_s", "mobility_m_n_s",
-                                     "free_change_m_s"))
+                                     "free_change_m_s", "load_prev_n", "load_prev2_n"))
 #: Status of a compiled fork step (0 = fine); `ForkCoupling.error` says it in words.
 OK, SPRING_BAD, TRAVEL_BAD, NOT_CONVERGED = 0, 1, 2, 3
 
@@ -225,22 +227,45 @@ def chord(f_u, u, f_v, v):
 
 
 @njit
-def friction_law(fstate, v, d_other, dt, inverse_mass, coulomb_n, breakout_n, breakout_velocity_m_s):
-    """The seal friction's D_f for the step starting at rate v (module docstring), with the
-    mobility h and the last step's friction-free rate change Delta it was found from: (D_f, h,
-    Delta), for the caller to commit into fstate. Both modes."""
+def friction_law(fstate, v, d_other, dt, inverse_mass, coulomb_n, breakout_n, breakout_velocity_m_s, load_n):
+    """The seal friction's D_f for the step starting at rate v with the applied load `load_n` on
+    the lowers (module docstring), with the mobility h and the last step's friction-free rate
+    change Delta it was found from: (D_f, h, Delta), for the caller to commit into fstate. Both
+    modes."""
     h = dt * inverse_mass / (1.0 + dt * inverse_mass * d_other)
     delta = v * (1.0 + fstate[FSTATE.mobility_m_n_s] * fstate[FSTATE.friction_damping_n_s_m]) - fstate[FSTATE.rate_prev_m_s]
     w = v + 2.0 * delta - fstate[FSTATE.free_change_m_s]
+    q1, q2 = fstate[FSTATE.load_prev_n], fstate[FSTATE.load_prev2_n]
+    if math.isfinite(q1) and math.isfinite(q2):      # the load this step brings beyond the extrapolation
+        w += h * (load_n - 2.0 * q1 + q2)
     return friction_damping_step(v, w, h, coulomb_n, breakout_n, breakout_velocity_m_s), h, delta
 
 
 @njit(inline="always")
-def _commit_friction(fstate, v, df, h, delta):
+def _commit_friction(fstate, v, df, h, delta, load_n):
     fstate[FSTATE.friction_damping_n_s_m] = df
     fstate[FSTATE.rate_prev_m_s] = v
     fstate[FSTATE.mobility_m_n_s] = h
     fstate[FSTATE.free_change_m_s] = delta
+    fstate[FSTATE.load_prev2_n] = fstate[FSTATE.load_prev_n]
+    fstate[FSTATE.load_prev_n] = load_n
+
+
+@njit
+def applied_load(params, xfrc_applied, xmat):
+    """The applied load on the lowers along the slide axis (N, positive toward compression): the
+    forces xfrc_applied holds for the bodies the fork joint carries (its body's subtree, bodies
+    lowers_body..load_body_last), projected on the joint's axis in the world (a slide joint's
+    generalized force; their torques have none). On the bike, the front tyre's force. Both modes."""
+    b = int(params[PARAM.lowers_body])
+    ax, ay, az = params[PARAM.axis_x], params[PARAM.axis_y], params[PARAM.axis_z]
+    wx = xmat[b, 0] * ax + xmat[b, 1] * ay + xmat[b, 2] * az
+    wy = xmat[b, 3] * ax + xmat[b, 4] * ay + xmat[b, 5] * az
+    wz = xmat[b, 6] * ax + xmat[b, 7] * ay + xmat[b, 8] * az
+    q = 0.0
+    for i in range(b, int(params[PARAM.load_body_last]) + 1):
+        q += xfrc_applied[i, 0] * wx + xfrc_applied[i, 1] * wy + xfrc_applied[i, 2] * wz
+    return q
 
 
 @njit(inline="always")
@@ -276,10 +301,11 @@ def _prediction(fork, x, v):
 
 
 @njit
-def set_force(fork, x, v, dof_damping, qfrc, compensate):
-    """The coupling law for a step starting at (x, v): D and qfrc_applied of the fork's dof.
-    compensate: mj_step1 already ran with the D in dof_damping (split step). Returns (spring
-    force, bumper force, ok); ok is False when the spring refuses x."""
+def set_force(fork, x, v, load, dof_damping, qfrc, compensate):
+    """The coupling law for a step starting at (x, v) with the applied load `load` on the lowers
+    (applied_load): D and qfrc_applied of the fork's dof. compensate: mj_step1 already ran with
+    the D in dof_damping (split step). Returns (spring force, bumper force, ok); ok is False when
+    the spring refuses x."""
     p = fork.params
     dof = int(p[PARAM.dof_adr])
     fs, k, ok = spring_law(fork.law, x)
@@ -290,14 +316,14 @@ def set_force(fork, x, v, dof_damping, qfrc, compensate):
     dt = p[PARAM.timestep_s]
     d_other = p[PARAM.base_damping_n_s_m] + s + max(k, 0.0) * dt + kb * dt
     df, h, delta = friction_law(fork.fstate, v, d_other, dt, p[PARAM.inverse_mass_1_kg], p[PARAM.friction_coulomb_n],
-                                p[PARAM.friction_breakout_n], p[PARAM.friction_breakout_m_s])
+                                p[PARAM.friction_breakout_n], p[PARAM.friction_breakout_m_s], load)
     d_new = d_other + df
     f = -(fs + fb + fd) + s * u
     if compensate:
         f = f + (dof_damping[dof] - d_new) * v
     dof_damping[dof] = d_new
     qfrc[dof] = f
-    _commit_friction(fork.fstate, v, df, h, delta)
+    _commit_friction(fork.fstate, v, df, h, delta, load)
     return fs, fb, True
 
 
@@ -333,8 +359,9 @@ def _write_row(fork, x, v, fs, fb, ff, fstop, row):
 
 
 @njit
-def fork_step(fork, n, qpos, qvel, dof_damping, qfrc, qfrc_constraint, rows):
-    """ForkCoupling.step(n, rows[n - 1]) in compiled code (between mj_step1 and mj_step2)."""
+def fork_step(fork, n, qpos, qvel, dof_damping, qfrc, qfrc_constraint, xfrc_applied, xmat, rows):
+    """ForkCoupling.step(n, rows[n - 1]) in compiled code (between mj_step1 and mj_step2, after the
+    step's applied forces, xfrc_applied, are set)."""
     p = fork.params
     dof = int(p[PARAM.dof_adr])
     x = qpos[int(p[PARAM.qpos_adr])]
@@ -347,7 +374,7 @@ def fork_step(fork, n, qpos, qvel, dof_damping, qfrc, qfrc_constraint, rows):
             return status
         fork.advanced[0] = n
         ff = fork.fstate[FSTATE.friction_damping_n_s_m] * v   # step n-1's friction, before set_force
-    fs, fb, ok = set_force(fork, x, v, dof_damping, qfrc, True)
+    fs, fb, ok = set_force(fork, x, v, applied_load(p, xfrc_applied, xmat), dof_damping, qfrc, True)
     if not ok:
         return SPRING_BAD
     if behind:
@@ -369,8 +396,25 @@ def compile_fast_mode() -> None:
     bumper_law.compile((f8, f8, f8, f8))
     bumper_energy.compile((f8, f8, f8))
     spring_energy.compile((f1, f8))
-    friction_law.compile((f1, f8, f8, f8, f8, f8, f8, f8))
-    fork_step.compile((COMPILED_FORK, types.int64, f1, f1, f1, f1, f1, f2))
+    friction_law.compile((f1, f8, f8, f8, f8, f8, f8, f8, f8))
+    applied_load.compile((f1, f2, f2))
+    fork_step.compile((COMPILED_FORK, types.int64, f1, f1, f1, f1, f1, f2, f2, f2))
+
+
+def load_params(model: mujoco.MjModel, joint_id: int) -> np.ndarray:
+    """applied_load's constants for a slide joint: (its body, the last body of its subtree, its axis
+    in that body's frame), PARAM's lowers_body..axis_z. MuJoCo numbers bodies depth first, so a
+    body's subtree is the run of ids from it up to the next body that is not its descendant."""
+    body = int(model.jnt_bodyid[joint_id])
+    last = body
+    while last + 1 < model.nbody:
+        b = last + 1
+        while b > body and b != 0:
+            b = int(model.body_parentid[b])
+        if b != body:
+            break
+        last += 1
+    return np.array([body, last, *model.jnt_axis[joint_id]], dtype=float)
 
 
 def inverse_mass(model: mujoco.MjModel, data: mujoco.MjData, dof: int) -> float:
@@ -481,6 +525,9 @@ class ForkCoupling:
         self._fstate = np.zeros(len(FSTATE))           # the coupling's state (shared with the compiled mode)
         self._fstate[FSTATE.rate_prev_m_s] = self.rate_m_s
         self._inverse_mass = inverse_mass(model, data, self.dof)
+        self._load_scratch = np.zeros(len(PARAM))       # applied_load's constants, in PARAM's slots
+        self._load_scratch[PARAM.lowers_body:PARAM.axis_z + 1] = load_params(model, jid)
+        self._xfrc, self._xmat = data.xfrc_applied, data.xmat
         self._compiled = None
 
     # --- the ride's split step ---------------------------------------------------------------
@@ -491,6 +538,7 @@ class ForkCoupling:
         self._update_forces(0.0)
         self._fstate[:] = 0.0                                   # no last step: predict at the rate now
         self._fstate[FSTATE.rate_prev_m_s] = self.rate_m_s
+        self._fstate[FSTATE.load_prev_n] = self._fstate[FSTATE.load_prev2_n] = math.nan   # no load history
         self._qvel_start[:] = self.data.qvel
         self._set_force(self.travel_m, self.rate_m_s, compensate=False)
 
@@ -544,7 +592,7 @@ class ForkCoupling:
         self._bumper_force, kb = bumper_law(x, *self._bp)
         s = self._prediction(x, v, t)[1]      # what before_step's law will predict (nothing is committed here)
         d_other = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * self._dt
-        df = friction_law(self._fstate, v, d_other, self._dt, self._inverse_mass, *self._fr)[0]
+        df = friction_law(self._fstate, v, d_other, self._dt, self._inverse_mass, *self._fr, self.applied_load_n)[0]
         self._damping[self.dof] = d_other + df
 
     # --- the law, in Python ------------------------------------------------------------------
@@ -555,14 +603,15 @@ class ForkCoupling:
         fd, s, u = self._prediction(x, v, time_s)
         dt = self._dt
         d_other = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * dt
-        df, h, delta = friction_law(self._fstate, v, d_other, dt, self._inverse_mass, *self._fr)
+        load = self.applied_load_n
+        df, h, delta = friction_law(self._fstate, v, d_other, dt, self._inverse_mass, *self._fr, load)
         d_new = d_other + df
         f = -(fs + fb + fd) + s * u
         if compensate:
             f = f + (float(self._damping[self.dof]) - d_new) * v
         self._damping[self.dof] = d_new
         self._qfrc[self.dof] = f
-        _commit_friction(self._fstate, v, df, h, delta)
+        _commit_friction(self._fstate, v, df, h, delta, load)
         self._spring_force = fs
         self._bumper_force = fb
         return fs
@@ -761,6 +810,7 @@ class ForkCoupling:
              params[PARAM.friction_breakout_m_s]) = self._fr
             params[PARAM.bumper_engage_m], params[PARAM.bumper_linear_n_m], params[PARAM.bumper_cubic_n_m3] = self._bp
             params[PARAM.inverse_mass_1_kg] = self._inverse_mass
+            params[PARAM.lowers_body:PARAM.axis_z + 1] = self._load_scratch[PARAM.lowers_body:PARAM.axis_z + 1]
             self._compiled = _new_compiled_fork(params, np.array(self.spring.compiled_law()), buf, P, tab,
                                                 self._advanced, self._fstate, trial)
         return self._compiled
@@ -815,6 +865,12 @@ class ForkCoupling:
     def stop_force_n(self) -> float:
         """The hard stop's (MuJoCo joint limit's) force over the last step."""
         return self._stop_force
+
+    @property
+    def applied_load_n(self) -> float:
+        """The applied load on the lowers along the slide axis now (applied_load: xfrc_applied of
+        the bodies the joint carries, positive toward compression)."""
+        return float(applied_load(self._load_scratch, self._xfrc, self._xmat))
 
     @property
     def bumper_engage_m(self) -> float:

@@ -137,9 +137,9 @@ class StandRig:
         return max(0.0, t.stiffness_n_m * pen + t.damping_n_s_m * pen_rate)
 
     def step(self) -> None:
-        self.coupling.before_step()
-        self._xfrc[self._lowers, 2] = self.tire_force_n()
+        self._xfrc[self._lowers, 2] = self.tire_force_n()     # first: the coupling reads the step's load
         self._xfrc[self._sprung, 2] = -self.push_n
+        self.coupling.before_step()
         mujoco.mj_step(self.model, self.data)
         self.coupling.after_step(self.model.opt.timestep)
         if not (math.isfinite(self.coupling.travel_m) and math.isfinite(self.coupling.force_n)):
