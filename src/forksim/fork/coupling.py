@@ -9,8 +9,11 @@ The coupling law. With the joint's travel x_n and rate v_n at the start of step 
       at the implicit step's predicted end rate on the curve, at most F_brk / |v_n|, from
         h = dt mu / (1 + dt mu D_other)            (the joint's mobility over the step: mu = (M^-1)_ff
                                                     at the ride's start, D_other = D_n - D_f)
-        w = v_n + 2 Delta_{n-1} - Delta_{n-2}      (its friction-free end rate, extrapolated)
+        w = v_n + 2 Delta_{n-1} - Delta_{n-2}      (its friction-free end rate, extrapolated,
+            + h (q_n - 2 q_{n-1} + q_{n-2})        plus what the step's applied load brings beyond that)
         Delta_{n-1} = v_n (1 + h_{n-1} D_f,{n-1}) - v_{n-1}   (the last step's friction-free change)
+        q_n = the applied load on the lowers at step n's start (`applied_load`: xfrc_applied of the
+              bodies the joint carries, along its axis; on the bike the front tyre's force)
     the damper's force over the step, linearised about the end rate u_hat:
       with the optional predictor (the auto-tuning, lockout and electronic dampers'):
         u_hat = 2 v_n - v_{n-1}                    (the start rate extrapolated by the last step's change)
@@ -50,6 +53,14 @@ out by up to a quarter. Where a nearly locked fork decelerated to a stop (drop-1
 `auto-onset`, seed 1) that drove a period-2 chatter, and the logged peak force missed the
 lowers' force balance by 5.1 %; with the chord the comparison's force-balance audits over
 seeds 0-2 of every edge and drop agree within 0.7 % (tests/compare/test_energy_audits.py).
+Why the load term in w. A touchdown loads the lowers within one step, from nothing, which the
+last steps' rates cannot foretell: with w extrapolated from them alone, the seal's D_f stayed at
+a held fork's secant through the first loaded step and carried 219 N (5.5 F_brk) over it on
+drop-1.0m (`auto`, 1 ms; 110 N over the first 0.5 ms step), the fork's travel and the auto
+damper's oil pressure starting a step late (1 MPa at 1.71 ms after touchdown against 1.02 ms at
+0.25 ms). The load is known when the step's force is set (the tyre's force is written first),
+so its change beyond the extrapolation enters w at the joint's mobility; the seal then holds
+no more than F_brk there (tests/fork/test_friction.py, the test stand's 1 m drop).
 The chord is exact at both ends and off between them by how far the force bends: on the test
 stand's 0.3 m drop up to 1.9 % of the peak (the tangent there: 0.5 %, on that path; the
 tangent's misses are the larger ones in the ride).

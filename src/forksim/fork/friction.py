@@ -31,7 +31,8 @@ answer for the curve: the fork's end rate is `w / (1 + h D_f)` (the Sherman-Morr
 the implicit step for one dof's damping), w the end rate without friction and h = dt mu / (1 +
 dt mu D_other) its mobility (mu: the joint's inverse effective mass, (M^-1)_ff; D_other: the
 joint's other implicit damping), so friction on the curve means `v* + h F(v*) = w`
-(`implicit_end_rate`). The coupling predicts w from its last steps (forksim.fork.coupling).
+(`implicit_end_rate`). The coupling predicts w from its last steps and the step's applied load on
+the lowers, which a touchdown changes within a step (forksim.fork.coupling).
 Where the predicted load stays below F_brk, v* is a held rate (|v*| <= v_brk) and D_f holds the
 fork; where it passes F_brk there is no held rate, v* lies on the sliding branch, and the step
 lets go at once with the force F(v*) ~ F_C (tests/fork/test_friction.py: the seal never holds
