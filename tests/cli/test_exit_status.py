@@ -185,8 +185,8 @@ def test_a_signal_while_the_handlers_change_is_one_line_or_dropped(tmp_path, sig
 @pytest.mark.parametrize("start", ["from forksim.cli._launch import entry\nsys.meta_path.insert(0, Hook())\nentry()\n",
                                    "import runpy\nsys.meta_path.insert(0, Hook())\n"
                                    "runpy.run_module('forksim', run_name='__main__')\n"], ids=["console script", "python -m"])
-@pytest.mark.parametrize("sig,code,word", [(signal.SIGINT, 130, "forksim: interrupted"),
-                                           (signal.SIGTERM, 143, "forksim: terminated (SIGTERM)")])
+@pytest.mark.parametrize("sig,code,word", [(signal.SIGINT, 130, "forksim paper: interrupted"),
+                                           (signal.SIGTERM, 143, "forksim paper: terminated (SIGTERM)")])
 def test_a_signal_while_the_command_imports_its_cli_is_one_line(tmp_path, start, sig, code, word):
     # a tester's finding: a signal in the command's first ~50 ms (forksim.cli.main's imports, before
     # any handler) was a KeyboardInterrupt traceback, or a silent death by SIGTERM. The console

@@ -12,21 +12,23 @@ from __future__ import annotations
 import signal
 import sys
 
-from forksim.cli._signals import SIGNALS, interrupted_line, raise_for
+from forksim.cli._signals import SIGNALS, FirstSignalRaises, interrupted_line, verb_of
 
 
 def entry() -> None:
     """The handlers (a signal the process was started ignoring stays ignored: `nohup`), then the
-    command (forksim.cli.main.entry), whose verb puts its own in."""
+    command (forksim.cli.main.entry), whose verb puts its own in. The first signal raises, a later
+    one is dropped (a second Ctrl-C while the first's line is printed)."""
+    handler = FirstSignalRaises()
     for s in SIGNALS:
         if signal.getsignal(s) is not signal.SIG_IGN:
-            signal.signal(s, raise_for)
+            signal.signal(s, handler)
     try:
         from forksim.cli.main import entry as command
     except KeyboardInterrupt as exc:       # Interrupted too: it is one
         for s in SIGNALS:
             signal.signal(s, signal.SIG_IGN)
-        line, code = interrupted_line(None, exc)
+        line, code = interrupted_line(verb_of(sys.argv[1:]), exc)
         print(line, file=sys.stderr)
         sys.exit(code)
     command()

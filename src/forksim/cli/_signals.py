@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import signal
+import sys
 
 from forksim.errors import Interrupted
 
@@ -20,6 +21,32 @@ def interrupted_line(verb: str | None, exc: BaseException) -> tuple[str, int]:
     return f"{who}: interrupted", 128 + signal.SIGINT
 
 
-def raise_for(signum, frame):
-    """A signal handler: Ctrl-C as KeyboardInterrupt, the others as Interrupted(signum)."""
-    raise KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
+def verb_of(argv: list[str]) -> str | None:
+    """The verb a command line names, for its line before the verb is found (its first word when
+    that can be a verb's module name), else None."""
+    return argv[0] if argv and argv[0].isidentifier() else None
+
+
+class FirstSignalRaises:
+    """The handler of SIGINT, SIGTERM and SIGHUP while a command runs (the command's entry puts one
+    in first, each verb's run its own): the first signal raises
+    (KeyboardInterrupt for Ctrl-C, Interrupted for the others) so that the verb closes what is open;
+    any later one is ignored, so a second Ctrl-C cannot cut that close short (a log left without
+    its completion marker) or escape the exit status."""
+
+    def __init__(self) -> None:
+        self.raised: BaseException | None = None
+        self.closed = False         # the verb has returned: later signals are dropped
+
+    def __call__(self, signum, frame):
+        if self.raised is not None or self.closed:
+            return
+        self.raised = KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
+        raise self.raised
+
+    def swallowed(self, unraisable) -> None:
+        """sys.unraisablehook while the verb runs: the interrupt raised inside a destructor or a C
+        callback (llvmlite's, mid-compile) is swallowed there and printed as "Exception ignored";
+        keep it quiet, the verb still ends as interrupted (forksim.cli.main._exit_status)."""
+        if unraisable.exc_value is not self.raised or self.raised is None:
+            sys.__unraisablehook__(unraisable)

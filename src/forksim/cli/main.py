@@ -33,7 +33,7 @@ import sys
 import threading
 
 import forksim.cli as _cli_pkg
-from forksim.cli._signals import SIGNALS, interrupted_line
+from forksim.cli._signals import SIGNALS, FirstSignalRaises, interrupted_line, verb_of
 from forksim.errors import ForksimError, Interrupted
 
 _NOT_VERBS = {"main", "common"}
@@ -69,33 +69,9 @@ def _usage() -> str:
     return "\n".join(lines)
 
 
-class _FirstSignalRaises:
-    """The handler of SIGINT, SIGTERM and SIGHUP while a verb runs: the first signal raises
-    (KeyboardInterrupt for Ctrl-C, Interrupted for the others) so that the verb closes what is open;
-    any later one is ignored, so a second Ctrl-C cannot cut that close short (a log left without
-    its completion marker) or escape the exit status."""
-
-    def __init__(self) -> None:
-        self.raised: BaseException | None = None
-        self.closed = False         # the verb has returned: later signals are dropped
-
-    def __call__(self, signum, frame):
-        if self.raised is not None or self.closed:
-            return
-        self.raised = KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
-        raise self.raised
-
-    def swallowed(self, unraisable) -> None:
-        """sys.unraisablehook while the verb runs: the interrupt raised inside a destructor or a C
-        callback (llvmlite's, mid-compile) is swallowed there and printed as "Exception ignored";
-        keep it quiet, the verb still ends as interrupted (_exit_status)."""
-        if unraisable.exc_value is not self.raised or self.raised is None:
-            sys.__unraisablehook__(unraisable)
-
-
 @contextlib.contextmanager
-def _terminating_signals_raise(handler: _FirstSignalRaises, restore: bool = True):
-    """While a verb runs, the first SIGINT, SIGTERM or SIGHUP raises (_FirstSignalRaises), so its
+def _terminating_signals_raise(handler: FirstSignalRaises, restore: bool = True):
+    """While a verb runs, the first SIGINT, SIGTERM or SIGHUP raises (FirstSignalRaises), so its
     logs and files close as they do for Ctrl-C; the previous handlers come back afterwards
     (restore; without it, for the command line's entry, the handler stays and drops every later
     signal until the process ends). A signal the process was started ignoring stays ignored
@@ -212,7 +188,7 @@ def run_verb(verb: str, argv: list[str], *, restore_signals: bool = True) -> int
     handlers stay until its exit line is printed (a second Ctrl-C is ignored meanwhile), and
     after it unless restore_signals (_terminating_signals_raise)."""
     try:
-        with _terminating_signals_raise(_FirstSignalRaises(), restore_signals) as handler:
+        with _terminating_signals_raise(FirstSignalRaises(), restore_signals) as handler:
             return _exit_status(verb, argv, handler)
     except (KeyboardInterrupt, Interrupted) as exc:    # it landed while the handlers went in
         return _interrupted_status(verb, exc)
@@ -226,7 +202,7 @@ def _interrupted_status(verb: str | None, exc: BaseException) -> int:
     return code
 
 
-def _exit_status(verb: str, argv: list[str], handler: _FirstSignalRaises | None = None) -> int:
+def _exit_status(verb: str, argv: list[str], handler: FirstSignalRaises | None = None) -> int:
     try:
         try:
             with _warnings_as_lines(verb), _stdout_named():
@@ -272,7 +248,7 @@ def main(argv: list[str] | None = None, *, restore_signals: bool = True) -> int:
         _quiet_stdout()
         return EXIT_BROKEN_PIPE
     except KeyboardInterrupt as exc:    # a signal before a verb's handlers went in (finding the verbs)
-        return _interrupted_status(None, exc)
+        return _interrupted_status(verb_of(argv), exc)
 
 
 def _dispatch(argv: list[str], restore_signals: bool = True) -> int:
