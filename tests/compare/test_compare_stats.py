@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from forksim.compare.stats import Stat, paired_difference, t_interval
+from forksim.compare.stats import paired_difference, t_interval
 from forksim.compare.suite import RunRecord, aggregate
 from forksim.compare.verdicts import changed_between, judge, verdicts
 
@@ -28,7 +28,8 @@ def test_t_interval_covers_the_true_mean_about_95_percent_of_the_time():
 
 
 def test_single_seed_and_missing_values():
-    assert t_interval([4.0]) == Stat(1, 4.0, 4.0, 4.0, 0.0)
+    one = t_interval([4.0])           # one value: its mean, no interval and no spread
+    assert (one.n, one.mean) == (1, 4.0) and all(math.isnan(x) for x in (one.lo, one.hi, one.std))
     assert t_interval([None, float("nan")]).n == 0
     assert t_interval([1.0, None, 3.0]).n == 2
 
@@ -58,6 +59,23 @@ def test_judge_ties_when_the_interval_includes_zero_and_on_one_seed_within_1_per
     assert not tie.excludes_zero and judge(tie, "lower") == "tie"
     assert judge(paired_difference({0: 1.0}, {0: 1.005}), "lower") == "tie"
     assert judge(paired_difference({0: 1.0}, {0: 2.0}), "lower") == "win"
+
+
+def test_one_seed_has_no_interval_in_results_json_and_the_point_rule_s_verdict():
+    # it had lo = hi = mean, "excludes_zero": false and "verdict": "win" side by side, std 0.0 at n = 1
+    import json
+
+    from forksim.compare.report import jsonable
+
+    runs = [RunRecord("edge", "auto", 0, {"peak_fork_force_n": 1000.0}),
+            RunRecord("edge", "linear", 0, {"peak_fork_force_n": 2000.0})]
+    row = next(r for r in verdicts(runs, ["edge"], ["linear", "auto"]) if r["metric"] == "peak_fork_force_n")
+    diff = json.loads(json.dumps(jsonable(row["difference"]), allow_nan=False))
+    assert diff["n"] == 1 and diff["mean"] == -1000.0
+    assert diff["lo"] is None and diff["hi"] is None and diff["excludes_zero"] is None
+    assert row["single_seed"] and row["verdict"] == "win"       # 50 % better: past the 1 % point tie
+    stat = json.loads(json.dumps(jsonable(aggregate(runs)["edge"]["auto"]["peak_fork_force_n"].to_dict())))
+    assert stat == {"n": 1, "mean": 1000.0, "lo": None, "hi": None, "std": None}
 
 
 def _runs():

@@ -21,7 +21,8 @@ CI_LEVEL = 0.95
 
 @dataclass(frozen=True)
 class Stat:
-    """Mean over seeds with a Student-t interval; lo == hi == mean when n == 1."""
+    """Mean over seeds with a Student-t interval. One value has no interval and no spread:
+    lo, hi and std are NaN at n == 1 (null in results.json), not the mean and 0."""
 
     n: int
     mean: float
@@ -42,7 +43,7 @@ def t_interval(values: Sequence[float | None], level: float = CI_LEVEL) -> Stat:
         return Stat(0, math.nan, math.nan, math.nan, math.nan)
     m = float(v.mean())
     if v.size == 1:
-        return Stat(1, m, m, m, 0.0)
+        return Stat(1, m, math.nan, math.nan, math.nan)
     s = float(v.std(ddof=1))
     half = float(_st.t.ppf(0.5 + level / 2, v.size - 1)) * s / math.sqrt(v.size)
     return Stat(int(v.size), m, m - half, m + half, s)
@@ -53,7 +54,8 @@ class Difference:
     """Subject minus opponent over the seeds both rode: the mean difference and its interval.
 
     `relative` is the mean difference over the opponent's mean on the same seeds (the effect
-    size the report colours by); `excludes_zero` is False when n < 2 (no interval).
+    size the report colours by). With one seed there is no interval: lo and hi are NaN and
+    `excludes_zero` is None (neither; forksim.compare.verdicts then judges the point difference).
     """
 
     n: int
@@ -64,8 +66,10 @@ class Difference:
     subject_mean: float
 
     @property
-    def excludes_zero(self) -> bool:
-        return self.n >= 2 and (self.lo > 0.0 or self.hi < 0.0)
+    def excludes_zero(self) -> bool | None:
+        if self.n < 2:
+            return None
+        return self.lo > 0.0 or self.hi < 0.0
 
     @property
     def relative(self) -> float:
