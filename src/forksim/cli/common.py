@@ -26,9 +26,19 @@ from forksim.outputs import EMPTY_VALUE
 
 
 #: A command-line word that is a value, never a flag: a minus followed by a digit or a point
-#: (-5, -1e30, -.5, -5,1e9). No forksim flag starts so; argparse alone takes only plain negative
-#: numbers (-5, -0.5) as values and reads -1e30 or -5,1e9 as an unknown flag.
-NEGATIVE_VALUE = re.compile(r"-\.?[0-9]")
+#: (-5, -1e30, -.5, -5,1e9), or a negative infinity or NaN spelled out (-inf, -Infinity, -NaN,
+#: -inf,3 in a list).
+#: No forksim flag starts so; argparse alone takes only plain negative numbers (-5, -0.5) as
+#: values and reads -1e30, -5,1e9 or -inf as an unknown flag or a missing value.
+NEGATIVE_VALUE = re.compile(r"-(?:\.?[0-9]|(?:inf|infinity|nan)(?:$|[,:]))", re.IGNORECASE)
+
+#: What a number flag takes: a plain decimal literal, ASCII digits with an optional sign, point
+#: and exponent, or inf / infinity / nan spelled out (any case). Python's float() and int() take
+#: more (3_0 as 30, the full-width digit ３ as 3, surrounding spaces): a value a reader would not
+#: read as that number is refused, as 0x10 is.
+DECIMAL = re.compile(r"[+-]?(?:(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)(?:[eE][+-]?[0-9]+)?|inf|infinity|nan)",
+                     re.IGNORECASE)
+INTEGER = re.compile(r"[+-]?[0-9]+")
 
 
 def attach_negative_values(argv: Sequence[str]) -> list[str]:
@@ -119,12 +129,13 @@ def resolving(flag: str):
         raise UsageError(str(e), flag) from None
 
 
-def _number(text: str, integer: bool) -> float | int:
-    try:
+def parse_number(text: str, integer: bool = False) -> float | int:
+    """The number a flag's value `text` is (DECIMAL, or INTEGER when `integer`), else the
+    ArgumentTypeError argparse shows as `--flag: expected a number, got '3_0'`. Every number a
+    command line gives goes through here, lists' items too."""
+    if (INTEGER if integer else DECIMAL).fullmatch(text):
         return int(text) if integer else float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected {'an integer' if integer else 'a number'}, "
-                                         f"got {text!r}") from None
+    raise argparse.ArgumentTypeError(f"expected {'an integer' if integer else 'a number'}, got {text!r}")
 
 
 def flag_type(cls: Any, field: str, *, scale: float = 1.0) -> Callable[[str], Any]:
@@ -134,7 +145,7 @@ def flag_type(cls: Any, field: str, *, scale: float = 1.0) -> Callable[[str], An
     integer = rule.kind == "int"
 
     def parse(text: str):
-        x = _number(text, integer)
+        x = parse_number(text, integer)
         problem = rule.number_problem(float(x) / scale, scale)
         if problem:
             raise argparse.ArgumentTypeError(problem)
@@ -150,7 +161,7 @@ def number(lo: float | None = None, hi: float | None = None, *, gt: float | None
     rule = schema.Rule(ge=lo, le=hi, gt=gt, why=why)
 
     def parse(text: str) -> float:
-        x = float(_number(text, False))
+        x = float(parse_number(text))
         problem = rule.number_problem(x)
         if problem:
             raise argparse.ArgumentTypeError(problem)
@@ -165,7 +176,7 @@ def integer(lo: int | None = None, hi: int | None = None, *, why: str = "") -> C
     rule = schema.Rule(kind="int", ge=lo, le=hi, why=why)
 
     def parse(text: str) -> int:
-        x = int(_number(text, True))
+        x = int(parse_number(text, True))
         problem = rule.number_problem(x)        # as an int: 2^63 is not rounded onto a bound
         if problem:
             raise argparse.ArgumentTypeError(problem)

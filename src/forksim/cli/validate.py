@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import math
@@ -10,7 +11,7 @@ import sys
 import numpy as np
 
 from forksim import outputs
-from forksim.cli.common import Parser, exclusive, input_path, number, only_with, resolving
+from forksim.cli.common import Parser, exclusive, input_path, number, only_with, parse_number, resolving
 from forksim.errors import ParameterError, UsageError
 from forksim.validation import report as br
 from forksim.validation import stability as bs
@@ -29,6 +30,9 @@ def _speeds(text: str):
 
     if not text.strip():
         return np.zeros(0)
+    for item in text.replace(":", ",").split(","):
+        if item.strip():
+            parse_number(item.strip())        # a plain decimal literal each, as every number flag
     if ":" in text:
         try:
             a, b, step = (float(x) for x in text.split(":"))
@@ -65,8 +69,8 @@ def _hold(items: list[str]) -> dict[str, float]:
         try:
             if not sep:
                 raise ValueError
-            out[name] = float(val)
-        except ValueError:
+            out[name] = float(parse_number(val))
+        except (ValueError, argparse.ArgumentTypeError):
             raise UsageError(f"expected JOINT=QPOS (m or rad), got {it!r}", "--hold") from None
     return out
 
