@@ -101,3 +101,34 @@ def test_aggregate_and_verdict_rows_skip_failed_runs_and_unjudged_metrics():
     assert changed_between(rows) == [{"scenario": "edge", "metric": "peak_fork_force_n", "opponent": "linear",
                                       "auto": "win", "auto-onset": "lose", "auto_effect": win["effect"],
                                       "auto-onset_effect": rows[1]["effect"]}]
+
+
+def _win(opponent, effect, single_seed):
+    return {"subject": "auto", "scenario": "edge", "metric": "peak_fork_force_n", "opponent": opponent,
+            "verdict": "win", "effect": effect, "single_seed": single_seed}
+
+
+@pytest.mark.parametrize("effects,single_seed,margin", [
+    ((0.1196, 0.346), False, "by at least 11.9 %"),     # the table shows +12.0 %: "at least 12" overstated it
+    ((0.146, 0.298), False, "by at least 14.6 %"),      # it said 15
+    ((0.0469,), False, "by at least 4.6 %"),
+    ((0.119, 0.5), False, "by at least 11.9 %"),        # 0.119 * 1000 is 118.999...: not floored to 11.8
+    ((0.1196,), True, "by 12.0 %"),                     # one seed: the figure itself, as the table's
+    ((0.1196, 0.346), True, "by 12.0 to 34.6 %"),
+])
+def test_the_paragraph_s_margin_never_exceeds_the_table_s_figure(effects, single_seed, margin):
+    from forksim.compare.verdicts import scenario_paragraph
+
+    rows = [_win(opp, e, single_seed) for opp, e in zip(("linear", "two-stage"), effects)]
+    text = scenario_paragraph(rows, "edge", "auto")
+    assert f"peak axial fork force ({margin})" in text, text
+
+
+@pytest.mark.parametrize("effect,digits,sep,text", [
+    (0.1196, 1, " ", "+12.0 %"), (-0.0912, 0, "", "-9%"), (0.12, 0, "", "+12%"),
+    (-0.0004, 1, " ", "0.0 %"), (-0.004, 0, "", "0%"), (float("nan"), 1, " ", "n/a"),
+])
+def test_one_effect_formatter_signs_once_and_never_minus_zero(effect, digits, sep, text):
+    from forksim.compare.verdicts import effect_text
+
+    assert effect_text(effect, digits, sep) == text

@@ -111,6 +111,18 @@ def test_markdown_references_existing_figures(rendered):
     assert "**auto vs linear** (+ better, - worse; blank: tie)" in md
 
 
+def test_a_matrix_cell_reads_the_same_in_markdown_and_html(rendered):
+    # the Markdown cells read "++12%" and "--9%" where the HTML showed "+12%" and "-9%"
+    _, paths, _ = rendered
+    doc = open(paths["html"], encoding="utf-8").read()
+    md = open(paths["markdown"], encoding="utf-8").read()
+    shown = re.findall(r'<td class="(?:win|lose)[^"]*" style="[^"]*">([^<]+)</td>', doc)
+    assert shown and all(re.fullmatch(r"[+-]\d+%", t) for t in shown), shown
+    cells = [c.strip() for line in md.splitlines() if line.startswith("| ") for c in line.split("|")]
+    assert all(t in cells for t in shown)
+    assert not re.search(r"(\+\+|--)\d|[+-]0\.0 %", md), "a doubled sign or a signed zero"
+
+
 def test_json_is_strict_and_holds_the_statistics(rendered):
     suite, paths, _ = rendered
     text = open(paths["json"], encoding="utf-8").read()

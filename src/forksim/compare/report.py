@@ -36,7 +36,7 @@ from forksim.compare.convergence import read_summary as read_convergence
 from forksim.metrics.event_windows import EVENT_WINDOW_MAX_S
 from forksim.metrics.events import LOCKED_BAND_M, LOCKED_MIN_S
 from forksim.metrics.filters import PEAK_ACCEL_CFC
-from forksim.compare.verdicts import changed_between, scenario_paragraph, verdict_counts
+from forksim.compare.verdicts import changed_between, effect_text, scenario_paragraph, verdict_counts
 
 _CSS = """
 body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;margin:2em auto;max-width:1200px;
@@ -146,13 +146,15 @@ def _matrix(suite: SuiteResult, subject: str, opponent: str) -> tuple[str, str]:
                 row.append("")
                 continue
             # the relative difference; against a zero (a count of none) the difference itself
-            text = (f"{100 * v['effect']:+.0f}%" if math.isfinite(v["effect"])
+            text = (effect_text(v["effect"], digits=0, sep="") if math.isfinite(v["effect"])
                     else f"{v['difference']['mean']:+.3g} {metric(k).unit}".strip())
             one = " one" if v["single_seed"] else ""
             if v["verdict"] in ("win", "lose"):
                 h.append(f'<td class="{v["verdict"]}{one}" style="background:{effect_colour(v["effect"])}">'
                          f'{html.escape(text)}</td>')
-                row.append(("+" if v["verdict"] == "win" else "-") + text)
+                # the HTML cell's text; an effect's sign says better or worse, a raw difference's does
+                # not (its metric may be better lower), so that one names the verdict, as the colour does
+                row.append(text if math.isfinite(v["effect"]) else f"{text} ({v['verdict']})")
             else:
                 h.append(f'<td class="tie{one}" style="background:#fff"></td>')
                 row.append("")
@@ -414,7 +416,7 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
         section("All verdicts")
         table(["subject", "scenario", "metric", "opponent", "verdict", "effect", "difference [95 % CI]"],
               [[v["subject"], v["scenario"], metric(v["metric"]).label, v["opponent"], (v["verdict"], v["verdict"]),
-                f"{100 * v['effect']:+.1f} %" if math.isfinite(v["effect"]) else "n/a",
+                effect_text(v["effect"]),
                 _diff_text(v["difference"], metric(v["metric"]).fmt)]
                for v in suite.verdicts])
 

@@ -10,6 +10,7 @@ tie, and the row is marked `single_seed`. The effect size is the relative differ
 
 from __future__ import annotations
 
+import math
 from typing import Any, Iterable, Sequence
 
 from forksim.compare import dampers as D
@@ -37,6 +38,27 @@ def judge(diff: Difference, better: str) -> str:
 def effect(diff: Difference, better: str) -> float:
     """Relative difference, positive when the subject is better."""
     return -diff.relative if better == "lower" else diff.relative
+
+
+def effect_text(effect: float, digits: int = 1, sep: str = " ") -> str:
+    """An effect as the report prints it everywhere (the matrix in HTML and Markdown, the verdict
+    table): signed percent, `digits` decimals, `sep` before the sign ("+11.9 %", "-9%"). One that
+    rounds to zero is unsigned ("0.0 %", never "-0.0 %"); not finite is "n/a"."""
+    if not math.isfinite(effect):
+        return "n/a"
+    pct = 100.0 * effect
+    text = f"{pct:+.{digits}f}"
+    if float(text) == 0.0:
+        text = f"{0.0:.{digits}f}"
+    return f"{text}{sep}%"
+
+
+def floor_text(effect: float, digits: int = 1) -> str:
+    """A positive effect in percent rounded toward zero, for "by at least ... %": never more than the
+    figure the tables show for it (11.96 % is "at least 11.9", where the table shows +12.0)."""
+    scale = 10 ** digits
+    # the product rounded to 9 places first: 0.119 * 1000 is 118.99999999999999, whose floor is 118
+    return f"{math.trunc(round(100.0 * effect * scale, 9)) / scale:.{digits}f}"
 
 
 def verdicts(runs: Sequence, scenarios: Iterable[str], dampers: Sequence[str],
@@ -105,7 +127,7 @@ def scenario_paragraph(rows: Sequence[dict[str, Any]], scenario: str, subject: s
     for key, cells in by_metric.items():
         label = metric(key).label
         if passive and all(cells.get(o, {}).get("verdict") == "win" for o in passive):
-            wins.append(f"{label} (by at least {100 * min(cells[o]['effect'] for o in passive):.0f} %)")
+            wins.append(f"{label} ({_margin([cells[o] for o in passive])})")
         lost = [o for o in passive if cells.get(o, {}).get("verdict") == "lose"]
         if lost:
             losses.append(f"{label} (to {', '.join(lost)})")
@@ -126,3 +148,14 @@ def scenario_paragraph(rows: Sequence[dict[str, Any]], scenario: str, subject: s
         text += (f" Its QR valves (against {ablation}) help on {', '.join(qr_good) or 'no metric'}"
                  f" and hurt on {', '.join(qr_bad) or 'no metric'}.")
     return text + seed_note
+
+
+def _margin(cells: Sequence[dict[str, Any]]) -> str:
+    """How much the subject beats the passive forks on one metric: with seeds to put intervals on,
+    "by at least X %" (the least effect, rounded toward zero); with one seed the figures
+    themselves, as the verdict table shows them ("by 11.9 %", "by 11.9 to 34.6 %")."""
+    effects = sorted(c["effect"] for c in cells)
+    if not any(c["single_seed"] for c in cells):
+        return f"by at least {floor_text(effects[0])} %"
+    low, high = (effect_text(e, sep="").lstrip("+").removesuffix("%") for e in (effects[0], effects[-1]))
+    return f"by {low} %" if low == high else f"by {low} to {high} %"
