@@ -189,3 +189,28 @@ def test_a_drop_without_a_flight_opens_its_landing_where_the_front_axle_passes_t
     w = EM.windows(_signals([Drop(at_m=25.0, height_m=0.5)]))   # both tyres loaded throughout
     assert [x.kind for x in w] == [E.LANDING]
     assert w[0].t_open_s == pytest.approx((25.0 - 10.0) / V, abs=1e-9)
+
+
+def test_a_whole_ride_peak_an_edge_s_window_reports_is_judged_once():
+    # the whole-ride "peak axial fork force" and "up-edge: peak fork force" were the same number on an
+    # edge course, both judged: one hit counted twice in "wins 13 losses 1 ties 2"
+    from forksim.compare.suite import RunRecord, aggregate
+    from forksim.compare.verdicts import verdicts
+
+    edge = SquareEdge(at_m=25.0, height_m=0.1, length_m=3.0)
+    t_up = (25.0 - R - 10.0) / V
+    runs = []
+    for damper, force in (("auto", 900.0), ("linear", 1500.0)):
+        for scen, features in (("edge", [edge]), ("climb", [])):
+            sig = _signals(features)
+            sig.fork_force_n[int(round((t_up + 0.05) / DT))] = force        # the hit, in the up-edge window
+            m, _ = ride_metrics(Window(sig, pedalling=False))
+            runs.append(RunRecord(scen, damper, 0, m))
+    edge_m = runs[0].metrics
+    assert edge_m["peak_fork_force_n"] == edge_m["up_edge_fork_force_n"] == 900.0   # the same number
+    assert EM.owned_by_events("peak_fork_force_n", edge_m)
+    assert not EM.owned_by_events("peak_fork_force_n", runs[1].metrics)
+    judged = {(r["scenario"], r["metric"]) for r in verdicts(runs, ["edge", "climb"], ["linear", "auto"])}
+    assert ("edge", "up_edge_fork_force_n") in judged and ("edge", "peak_fork_force_n") not in judged
+    assert ("climb", "peak_fork_force_n") in judged                     # no events: the whole ride is judged
+    assert aggregate(runs)["edge"]["auto"]["peak_fork_force_n"].mean == 900.0   # still in the tables

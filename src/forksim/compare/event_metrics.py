@@ -18,14 +18,20 @@ CFC 60 filter (forksim.metrics.filters) over the whole metric window before the 
 | travel used | `<kind>_travel_pct`: max travel, % of the fork's travel | reported |
 
 (`<kind>` with "-" written "_".) A ride without that event (a climb, or a drop for the edge
-kinds) gives None. `ride_peak_accel` is the whole-window peak of `peak_bar_accel_m_s2`, through
-the same filter; it applies only to rides without terrain events, where no event owns a peak.
+kinds) gives None.
+
+Where a course has events, a whole-ride peak is one of its events' peaks (whichever hit was
+hardest), so the events own it (`owned_by_events`, the one rule, EVENT_OWNED_PEAKS): it is not
+judged on that course, where judging it beside the event's own peak would count one result twice
+(forksim.compare.verdicts). The whole-ride force and travel stay in the metric tables; the
+handlebar's (`ride_peak_accel`, the whole-window peak of `peak_bar_accel_m_s2` through the same
+filter) is not even computed there, as its hardest hit is rarely the edge the course is named for.
 """
 
 from __future__ import annotations
 
 import weakref
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -47,6 +53,20 @@ QUANTITIES = (
 
 def metric_key(kind: str, quantity: str) -> str:
     return f"{kind.replace('-', '_')}_{quantity}"
+
+
+#: The whole-ride peaks that the event windows report per event: the whole-ride metric's key -> the
+#: event quantity (QUANTITIES) that reports the same peak within each event.
+EVENT_OWNED_PEAKS = {"peak_bar_accel_m_s2": "bar_accel_m_s2", "peak_fork_force_n": "fork_force_n",
+                     "travel_used_pct": "travel_pct"}
+
+
+def owned_by_events(key: str, metrics: Mapping[str, float | None]) -> bool:
+    """Whether metric `key` of a ride with these metric values is a whole-ride peak its events own
+    (EVENT_OWNED_PEAKS, and the ride had an event that reports that quantity): not to be judged."""
+    quantity = EVENT_OWNED_PEAKS.get(key)
+    return quantity is not None and any(metrics.get(metric_key(kind, quantity)) is not None
+                                        for kind in E.EVENT_KINDS)
 
 
 def windows(s: Signals) -> list[E.EventWindow]:
@@ -106,7 +126,8 @@ def _event_metric(key: str) -> Callable[[Window], float | None]:
 
 def ride_peak_accel(s: Signals) -> float | None:
     """Peak handlebar acceleration over the whole window (CFC 60, gravity removed), for rides whose
-    course has no terrain events; None where events own the peaks (the event metrics report them)."""
+    course has no terrain events; None where events own the peaks (the event metrics report them,
+    owned_by_events)."""
     if windows(s):
         return None
     return peak_interpolated(np.abs(filtered_accel(s.hands_az_m_s2, s.fs_hz)))

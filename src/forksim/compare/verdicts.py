@@ -4,7 +4,9 @@ For each (scenario, judged metric, opponent) the paired difference over seeds
 (forksim.compare.stats.paired_difference) decides: a **win** or **loss** when its 95 %
 interval excludes zero (by the sign, and the metric's better direction), a **tie** when it
 does not. With one seed (`--quick`) there is no interval: values within POINT_TIE_REL
-tie, and the row is marked `single_seed`. The effect size is the relative difference
+tie, and the row is marked `single_seed`. A whole-ride peak is not judged on a course whose
+event windows report it per event (forksim.compare.event_metrics.owned_by_events): the events'
+own peaks are, and the one hit is counted once. The effect size is the relative difference
 (subject - opponent) / |opponent|, signed so that positive means the subject is better.
 """
 
@@ -14,6 +16,7 @@ import math
 from typing import Any, Iterable, Sequence
 
 from forksim.compare import dampers as D
+from forksim.compare.event_metrics import owned_by_events
 from forksim.compare.metrics import all_metrics
 from forksim.compare.stats import Difference, paired_difference, per_seed
 
@@ -69,8 +72,9 @@ def verdicts(runs: Sequence, scenarios: Iterable[str], dampers: Sequence[str],
         if subject not in dampers:
             continue
         for scen in scenarios:
+            rode = [r.metrics for r in runs if r.scenario == scen and r.error is None]
             for m in all_metrics():
-                if m.better is None:
+                if m.better is None or any(owned_by_events(m.key, values) for values in rode):
                     continue
                 mine = per_seed(runs, scen, subject, m.key)
                 if not any(v is not None for v in mine.values()):
