@@ -269,8 +269,10 @@ def figure_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
 
 
 def add_overwrite_flag(parser) -> None:
-    """The one --overwrite of every verb that writes a named file (output_file's `replace`)."""
-    parser.add_argument(OVERWRITE_FLAG, action="store_true",
+    """The one --overwrite of every verb that writes a named file (output_file's `replace`). Not given,
+    it is None, not False: a verb whose named outputs are optional refuses it without them
+    (forksim.cli.common.only_with, which then sets it False)."""
+    parser.add_argument(OVERWRITE_FLAG, action="store_true", default=None,
                         help="replace an output file that exists (without it, an existing file is refused)")
 
 

@@ -52,3 +52,78 @@ def test_a_plain_decimal_is_read_as_python_reads_it(text, value):
 
 def test_validate_s_hold_takes_a_plain_decimal_too(tmp_path, oracle):
     oracle(["validate", "bicycle", "--hold", "steer=1_0"], 2, "error: --hold: expected JOINT=QPOS", "'steer=1_0'")
+
+
+# ---- 10: a flag that acts only with another, given alone ----------------------------------------
+
+@pytest.mark.parametrize("argv,needed", [
+    (["replay", "r.mcap", "--overwrite"], "--video or --foxglove-layout"),
+    (["replay", "r.mcap", "--plot", "plots", "--overwrite"], "--video or --foxglove-layout"),  # plots: its own
+    (["params", "--overwrite"], "--out"),
+    (["terrain", "flat", "--overwrite"], "--plot"),
+    (["paper", "--overwrite"], "--csv"),
+    (["validate", "bicycle", "--overwrite"], "--plot"),
+])
+def test_overwrite_without_a_named_output_is_usage(tmp_path, oracle, argv, needed):
+    oracle(argv, 2, f"error: --overwrite: acts only with {needed}")
+    assert not (tmp_path / "plots").exists()
+
+
+def test_overwrite_with_its_output_still_replaces(tmp_path, monkeypatch):
+    from forksim.cli.main import main as cli
+    from forksim.damper.params import BIKE, load_params
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "p.toml").write_text("old\n")
+    assert cli(["params", "--set", "bike", "--out", "p.toml", "--overwrite"]) == 0
+    assert load_params(tmp_path / "p.toml") == BIKE
+
+
+@pytest.mark.parametrize("flag", [["--workers", "2"], ["--no-plots"], ["--dask", "tcp://127.0.0.1:1"]])
+def test_a_dry_run_refuses_the_flags_of_a_run(tmp_path, oracle, flag):
+    oracle(["sweep", "spool-preload", "--dry-run", "--out", "swd", *flag], 2,
+           f"error: --dry-run: excludes {flag[0]} (a dry run runs nothing)")
+    assert not (tmp_path / "swd").exists()
+
+
+@pytest.mark.parametrize("verb", [["sweep", "spool-preload"], ["compare", "--quick"]])
+@pytest.mark.parametrize("address", ["foo", "host:", ":8786", "host:99999", "tcp//host:8786", "host:port"])
+def test_a_malformed_dask_address_is_usage(tmp_path, oracle, verb, address):
+    oracle([*verb, "--dask", address, "--out", "o"], 2, "error: --dask: expected a scheduler address",
+           repr(address))
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("address", ["tcp://host:8786", "tls://10.0.0.1:8786", "inproc://x/1/2", "host:8786",
+                                     "[::1]:8786", "localhost:1"])
+def test_a_dask_address_in_either_form_is_taken(address):
+    from forksim.parallel.executors import address_problem
+
+    assert address_problem(address) is None
+
+
+# ---- 13: a run refused for its --dask leaves no folder -------------------------------------------
+
+@pytest.fixture
+def no_distributed(monkeypatch):
+    """This process without the 'cluster' extra: `import distributed` fails, as where it is not installed."""
+    import sys
+
+    monkeypatch.setitem(sys.modules, "distributed", None)
+
+
+@pytest.mark.parametrize("argv", [["sweep", "spool-preload", "--out", "swd"],
+                                  ["sweep", "spool-preload", "--out", "swd", "--cache", "cache"],
+                                  ["compare", "--quick", "--out", "swd"]])
+def test_a_missing_cluster_extra_makes_no_output_folder(tmp_path, oracle, no_distributed, argv):
+    oracle([*argv, "--dask", "tcp://127.0.0.1:1"], 1, "--dask needs the 'distributed' package",
+           "forksim[cluster]")
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_a_scheduler_that_does_not_answer_makes_no_output_folder(tmp_path, oracle):
+    pytest.importorskip("distributed")          # the cluster extra (not forksim's own)
+    oracle(["sweep", "spool-preload", "--out", "swd", "--dask", "tcp://127.0.0.1:1"], 1,
+           "--dask tcp://127.0.0.1:1: cannot connect to the scheduler")
+    assert not (tmp_path / "swd").exists()

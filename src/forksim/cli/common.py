@@ -193,6 +193,39 @@ def workers() -> Callable[[str], int]:
     return integer(1, max_workers(), why=WORKERS_WHY)
 
 
+def dask_address(text: str) -> str:
+    """The argparse type of --dask (compare, sweep): a scheduler address (forksim.parallel.executors.
+    address_problem); a malformed one is usage, before anything connects or is made."""
+    from forksim.parallel.executors import address_problem
+
+    problem = address_problem(not_empty(text))
+    if problem:
+        raise argparse.ArgumentTypeError(problem)
+    return text
+
+
+@contextlib.contextmanager
+def dask_client(address: str | None):
+    """The --dask scheduler's client, connected before the verb makes its output folder: a missing
+    'cluster' extra or a scheduler that does not answer refuses the run with nothing made. None
+    without --dask. Closed on leaving.
+
+        with dask_client(args.dask) as client:
+            out = outputs.output_dir(...)
+            run_sweep(spec, out, client=client, ...)
+    """
+    if address is None:
+        yield None
+        return
+    from forksim.parallel.executors import DaskExecutor
+
+    executor = DaskExecutor(address)
+    try:
+        yield executor.client
+    finally:
+        executor.close()
+
+
 def only_with(args: argparse.Namespace, needed: str | Sequence[str], defaults: dict[str, Any]) -> None:
     """Flags that act only together with the flag `needed`, or with any of several (each added
     with default None; a switch with action="store_true", default=None): one given without

@@ -6,7 +6,8 @@ import json
 import os
 import sys
 
-from forksim.cli.common import Parser, check_fork, exclusive, input_path, integer, resolving, workers
+from forksim.cli.common import (Parser, check_fork, dask_address, dask_client, exclusive, input_path, integer,
+                                resolving, workers)
 from forksim.errors import ForksimError, UsageError
 
 #: Most seeds per scenario, chosen: 100 seeds x 10 scenarios x 7 dampers are 7000 rides, hours on a
@@ -33,7 +34,7 @@ def _parser() -> Parser:
     ap.add_argument("--first-seed", type=integer(0), default=None, help="first terrain seed (default 0)")
     ap.add_argument("--workers", type=workers(), default=None,
                     help="parallel ride processes, up to 4 per core (default: all cores, os.cpu_count())")
-    ap.add_argument("--dask", metavar="ADDRESS", default=None,
+    ap.add_argument("--dask", metavar="ADDRESS", type=dask_address, default=None,
                     help="run the rides on a Dask cluster (scheduler address, e.g. tcp://host:8786)")
     ap.add_argument("--scenario", action="append", default=[], type=input_path, metavar="NAME_OR_FILE",
                     help="run only this scenario, a shipped name or a scenario .toml (repeatable); see --list")
@@ -56,7 +57,7 @@ def _parser() -> Parser:
     return ap
 
 
-def _tune(dampers: list[str], out, workers: int, dask: str | None, argv: list[str], progress: bool = True):
+def _tune(dampers: list[str], out, workers: int, client, argv: list[str], progress: bool = True):
     """Tune every tunable damper among `dampers` (a tuned name tunes its damper; cached in
     out/tuning) and export each tuned set to out/tuned: (tuned names, name -> params table, records)."""
     import shlex
@@ -70,7 +71,7 @@ def _tune(dampers: list[str], out, workers: int, dask: str | None, argv: list[st
         problem = problems().get(d)
         if problem is None:
             continue
-        result = tune(problem, out / "tuning", workers=workers, dask_address=dask, progress=progress)
+        result = tune(problem, out / "tuning", workers=workers, client=client, progress=progress)
         files = write_tuned(result, out / "tuned", command=command)
         print(f"tuned {problem.damper}: objective {result.as_shipped.terms['objective']:.4f} as shipped -> "
               f"{result.best.terms['objective']:.4f} ({result.evaluations} evaluations); {files[0]}",
@@ -133,25 +134,27 @@ def main(argv: list[str]) -> int:
             records.append(shipped_record(d))
         else:
             make_damper(base_damper(d))
-    out = outputs.output_dir(args.out, files=("report.html", "report.md", "results.json"), flag="--out")
-    if args.tuned:
-        tuned_dampers, tuned_params, tuned_records = _tune(dampers, out, workers, args.dask, argv,
-                                                           not args.no_progress)
-        params.update(tuned_params)
-        records = [r for r in records if r["name"] not in tuned_params] + tuned_records
-        dampers += [d for d in tuned_dampers if d not in dampers]
-    suite = run_suite(chosen, dampers, seeds, workers=workers, dask_address=args.dask, dyno=not args.no_dyno,
-                      params=params, progress=not args.no_progress)
-    if records:
-        suite.meta["tuning"] = records
-    if all(r.error is not None for r in suite.runs):
-        raise ForksimError(f"every ride failed; the first: {suite.runs[0].scenario}/{suite.runs[0].damper}: "
-                           f"{suite.runs[0].error}")
-    table = None
-    if args.sensitivity:
-        from forksim.compare.sensitivity import run_sensitivity
+    with dask_client(args.dask) as client:     # the extra and the scheduler, before the report folder
+        out = outputs.output_dir(args.out, files=("report.html", "report.md", "results.json"), flag="--out")
+        if args.tuned:
+            tuned_dampers, tuned_params, tuned_records = _tune(dampers, out, workers, client, argv,
+                                                               not args.no_progress)
+            params.update(tuned_params)
+            records = [r for r in records if r["name"] not in tuned_params] + tuned_records
+            dampers += [d for d in tuned_dampers if d not in dampers]
+        suite = run_suite(chosen, dampers, seeds, workers=workers, client=client, dyno=not args.no_dyno,
+                          params=params, progress=not args.no_progress)
+        if records:
+            suite.meta["tuning"] = records
+        if all(r.error is not None for r in suite.runs):
+            raise ForksimError(f"every ride failed; the first: {suite.runs[0].scenario}/{suite.runs[0].damper}: "
+                               f"{suite.runs[0].error}")
+        table = None
+        if args.sensitivity:
+            from forksim.compare.sensitivity import run_sensitivity
 
-        table = run_sensitivity(suite, chosen, workers=workers, dask_address=args.dask, progress=not args.no_progress)
+            table = run_sensitivity(suite, chosen, workers=workers, client=client,
+                                    progress=not args.no_progress)
     paths = write_report(suite, args.out, sensitivity=table)
     failed = sum(r.error is not None for r in suite.runs)
     if args.json:

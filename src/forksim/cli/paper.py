@@ -16,7 +16,7 @@ from forksim.damper.paper import CSV_COLUMNS, PaperScenario, headline, run_paper
 from forksim.damper.params import get_params_set, load_params
 from forksim.damper.plot import plot_fig9
 from forksim import outputs
-from forksim.cli.common import Parser, flag_type, input_path
+from forksim.cli.common import Parser, flag_type, input_path, only_with
 from forksim.errors import ParameterError, UsageError
 
 
@@ -60,6 +60,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     outputs.add_overwrite_flag(ap)
     a = ap.parse_args(argv)
+    only_with(a, "--csv", {"--overwrite": False})     # fig9.png in --out is paper's own, replaced without it
     try:   # a combination of flags the scenario refuses is a usage error, named by its flag
         sc = PaperScenario(force_amplitude_n=a.force_amplitude_n, omega_rad_s=a.omega_rad_s, cycles=a.cycles,
                            cavitation=a.model == "cavitation")

@@ -6,7 +6,7 @@ import pathlib
 import sys
 
 from forksim import outputs
-from forksim.cli.common import Parser, resolving
+from forksim.cli.common import Parser, only_with, resolving
 from forksim.damper.params import dump_params, get_params_set
 
 
@@ -17,6 +17,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--out", metavar="FILE.toml", help="write the TOML here instead of printing it")
     outputs.add_overwrite_flag(ap)
     a = ap.parse_args(argv)
+    only_with(a, "--out", {"--overwrite": False})     # printed, the TOML replaces nothing
     with resolving("--set"):
         if pathlib.Path(a.set).is_file():
             from forksim.fork.registry import check_params_kind

@@ -45,6 +45,11 @@ def _even_px(hi: int):
     return even
 
 
+#: The outputs replay writes to a file the user names, the ones --overwrite lets it replace (--plot is
+#: a folder of replay's own files, replaced without it).
+NAMED_OUTPUTS = ("--video", "--foxglove-layout")
+
+
 def main(argv: list[str]) -> int:
     ap = Parser(prog="forksim replay", description=__doc__)
     ap.add_argument("log", help="a ride's .mcap log")
@@ -71,6 +76,7 @@ def main(argv: list[str]) -> int:
     only_with(args, "--video", VIDEO_DEFAULTS)
     only_with(args, "--against", AGAINST_DEFAULTS)
     only_with(args, SPLIT_USERS, {"--high-speed-split-mm-s": HIGH_SPEED_SPLIT_MM_S})
+    only_with(args, NAMED_OUTPUTS, {"--overwrite": False})
     read = [args.log, args.against]               # what this replay reads: no output may land there
     if args.plot:
         from forksim.replay.plots import AGAINST_FILE, FILES, SUFNI_FILES

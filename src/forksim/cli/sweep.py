@@ -6,11 +6,16 @@ import json
 import pathlib
 
 from forksim import outputs
-from forksim.cli.common import Parser, input_path, workers
+from forksim.cli.common import Parser, dask_address, dask_client, exclusive, input_path, workers
 
 
 #: The files a sweep writes in its output folder (checked against the spec before it runs).
 SWEEP_FILES = ("cases.csv", "cases.parquet", "designs.csv", "designs.parquet", "summary.json", "pareto.png")
+
+
+#: The flags that say how the cases run or what they draw: a dry run runs and draws nothing, so each
+#: is refused beside --dry-run (it would be ignored).
+RUN_ONLY = ("--workers", "--dask", "--no-plots")
 
 
 def main(argv: list[str]) -> int:
@@ -18,15 +23,18 @@ def main(argv: list[str]) -> int:
     ap.add_argument("spec", type=input_path, help="sweep spec TOML (see docs/sweep.md and sweeps/*.toml)")
     ap.add_argument("--out", default=None, help="output folder (default: logs/sweeps/<sweep name>)")
     ap.add_argument("--cache", default=None, help="case cache folder (default: <out>/cache)")
-    ap.add_argument("--workers", type=workers(), default=1,
+    ap.add_argument("--workers", type=workers(), default=None,
                     help="local worker processes, up to 4 per core (default 1: in this process)")
-    ap.add_argument("--dask", metavar="ADDRESS", default=None,
+    ap.add_argument("--dask", metavar="ADDRESS", type=dask_address, default=None,
                     help="run the cases on a Dask distributed scheduler, e.g. tcp://host:8786")
     ap.add_argument("--no-plots", action="store_true", help="write the tables only")
     ap.add_argument("--dry-run", action="store_true", help="check the spec, count the cases and cached ones; run nothing")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON on stdout")
     ap.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = ap.parse_args(argv)
+    for flag in RUN_ONLY:
+        exclusive(args, "--dry-run", flag, "a dry run runs nothing")
+    args.workers = 1 if args.workers is None else args.workers
 
     from forksim.sweep import expand, load, run_sweep
     from forksim.sweep.cache import CaseCache
@@ -34,11 +42,10 @@ def main(argv: list[str]) -> int:
     spec = load(args.spec)
     out = pathlib.Path(args.out) if args.out else outputs.child(pathlib.Path("logs") / "sweeps", spec.name,
                                                                  what=f"{args.spec}: sweep.name")
-    # a dry run makes nothing, but refuses an output the real run would refuse
-    outputs.output_dir(out, inputs=[args.spec], files=SWEEP_FILES, flag="--out" if args.out else None,
-                       create=not args.dry_run)
+    # every check first, making nothing (a dry run stops after them): a refusal leaves no folder behind
+    outputs.output_dir(out, inputs=[args.spec], files=SWEEP_FILES, flag="--out" if args.out else None, create=False)
     if args.cache:
-        outputs.output_dir(args.cache, inputs=[args.spec], flag="--cache", create=not args.dry_run)
+        outputs.output_dir(args.cache, inputs=[args.spec], flag="--cache", create=False)
     if args.dry_run:
         cases = expand(spec)
         unique = {c.hash: c for c in cases}
@@ -48,8 +55,12 @@ def main(argv: list[str]) -> int:
         print(json.dumps(summary) if args.json else
               f"{spec.name}: {len(cases)} cases ({len(unique)} distinct), {cached} already cached")
         return 0
-    res = run_sweep(spec, out, cache_dir=args.cache, workers=args.workers, dask_address=args.dask,
-                    progress=not args.no_progress, plots=not args.no_plots)
+    with dask_client(args.dask) as client:          # the extra and the scheduler, before any folder
+        outputs.output_dir(out, inputs=[args.spec], files=SWEEP_FILES, flag="--out" if args.out else None)
+        if args.cache:
+            outputs.output_dir(args.cache, inputs=[args.spec], flag="--cache")
+        res = run_sweep(spec, out, cache_dir=args.cache, workers=args.workers, client=client,
+                        progress=not args.no_progress, plots=not args.no_plots)
     s = res.summary
     if args.json:
         print(json.dumps(s, default=str))

@@ -9,7 +9,7 @@ import numpy as np
 
 from forksim import outputs, resources
 from forksim import terrain as T
-from forksim.cli.common import Parser, input_path, integer, resolving
+from forksim.cli.common import Parser, input_path, integer, only_with, resolving
 
 
 def summary(t: T.Terrain) -> dict:
@@ -39,6 +39,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")
     outputs.add_overwrite_flag(ap)
     args = ap.parse_args(argv)
+    only_with(args, "--plot", {"--overwrite": False})
     if args.preset is None:
         for name in T.preset_names():
             print(f"{name:<14} {T.load_preset(name).description}")

@@ -162,6 +162,7 @@ def main(argv: list[str]) -> int:
     p.add_argument("--no-progress", action="store_true")
     outputs.add_overwrite_flag(p)
     args = ap.parse_args(argv)
+    only_with(args, "--plot", {"--overwrite": False})
     if args.plot:
         outputs.figure_file(args.plot, inputs=[args.model], flag="--plot", replace=args.overwrite)
 

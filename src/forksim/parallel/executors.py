@@ -19,6 +19,7 @@ This module imports nothing from forksim but its errors and extras, so any stage
 from __future__ import annotations
 
 import os
+import re
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -107,6 +108,23 @@ class ProcessExecutor:
 
     def close(self) -> None:
         pass
+
+
+#: A Dask scheduler address as `distributed.Client` takes one: a URL with a scheme
+#: (tcp://host:8786, tls://..., inproc://..., ws://...), or host:port, the port 1..65535.
+_SCHEME_URL = re.compile(r"[A-Za-z][A-Za-z0-9+.-]*://\S+")
+_HOST_PORT = re.compile(r"(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})")
+
+
+def address_problem(address: str) -> str | None:
+    """Why `address` is no Dask scheduler address (see _SCHEME_URL), or None. Checked before any
+    connection, so a typo is refused at once rather than after the connection's timeout."""
+    if _SCHEME_URL.fullmatch(address):
+        return None
+    m = _HOST_PORT.fullmatch(address)
+    if m and 1 <= int(m.group(1)) <= 65535:
+        return None
+    return f"expected a scheduler address, host:port or a URL such as tcp://host:8786, got {address!r}"
 
 
 class DaskExecutor:
