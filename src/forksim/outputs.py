@@ -94,13 +94,15 @@ def _writable_folder(folder: pathlib.Path, shown: str, create: bool = True) -> N
 
 def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
                 flag: str | None = None, replace: bool = False, suffixes: Iterable[str] = (),
-                what: str = "file") -> pathlib.Path:
+                what: str = "file", ends_in: str | None = None) -> pathlib.Path:
     """A file the verb is about to write, checked (module docstring); its folder exists after.
     An existing file is refused unless `replace` (the verb's --overwrite). `suffixes`: the names
     the file's format is known by (".toml"); another is refused as usage (UsageError, exit 2: a
     params file named .json would hold TOML) after the path's own checks but before the file's
     existence is looked at (--overwrite would not make the name right), as is a name that is only
-    the suffix; an empty path is usage before anything."""
+    the suffix; an empty path is usage before anything. `ends_in`: what that refusal says the name
+    ends in, where the suffixes alone would not say all (export's ".SST (Sufni lists only upper
+    case; .sst is written with a warning)")."""
     if str(path) == "":
         raise UsageError(EMPTY_VALUE, flag)
     p = pathlib.Path(path)
@@ -116,7 +118,7 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
         raise UsageError(f"'{path}' is only the suffix: a {what} needs a name before {p.name} "
                          f"(e.g. ride{p.name})", flag)
     if known and p.suffix.lower() not in known:
-        raise UsageError(f"'{path}': a {what}'s name ends in {_one_of(known)}", flag)
+        raise UsageError(f"'{path}': a {what}'s name ends in {ends_in or _one_of(known)}", flag)
     if _symlink_loop(p):
         raise OutputError(shown, "is a symlink loop (it links, through other links, to itself); "
                                  "remove it or choose another path")

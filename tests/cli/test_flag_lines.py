@@ -122,7 +122,8 @@ def test_a_params_file_is_written_only_under_a_toml_name(tmp_path, oracle, argv)
     (["replay", "r.mcap", "--video", "r.gif"], "video", ".mp4"),
     (["replay", "r.mcap", "--foxglove-layout", "layout.yaml"], "Foxglove layout", ".json"),
     (["paper", "--cycles", "0.1", "--csv", "fig9.tsv"], "CSV file", ".csv"),
-    (["export", "sufni", "r.mcap", "-o", "00001.BIN"], "Sufni SST file", ".sst"),
+    (["export", "sufni", "r.mcap", "-o", "00001.BIN"], "Sufni SST file",
+     ".SST (Sufni lists only upper case; .sst is written with a warning)"),
 ])
 def test_an_output_of_one_format_is_refused_under_another_name(tmp_path, oracle, argv, what, suffix):
     # usage (2), before any work: a log named .txt would hold MCAP, a layout named .yaml JSON

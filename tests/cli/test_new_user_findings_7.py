@@ -127,3 +127,31 @@ def test_a_scheduler_that_does_not_answer_makes_no_output_folder(tmp_path, oracl
     oracle(["sweep", "spool-preload", "--out", "swd", "--dask", "tcp://127.0.0.1:1"], 1,
            "--dask tcp://127.0.0.1:1: cannot connect to the scheduler")
     assert not (tmp_path / "swd").exists()
+
+
+# ---- 11: the refusal of a name and the warning on a lower-case one agree ---------------------------
+
+@pytest.fixture(scope="module")
+def ride_log(tmp_path_factory):
+    """A real ride's finished log: 1 s on the flat, linear fork, planar."""
+    from forksim.bike.config import RideConfig
+    from forksim.bike.ride import run_ride
+
+    path = tmp_path_factory.mktemp("seven_ride") / "r.mcap"
+    run_ride(RideConfig(terrain="flat", fork="linear", planar=True, duration_s=1.0), log_path=path, progress=False)
+    return path
+
+
+def test_export_s_refusal_names_the_suffix_its_warning_accepts(tmp_path, oracle, ride_log, capsys):
+    import shutil
+
+    from forksim.cli.main import main as cli
+
+    shutil.copy(ride_log, tmp_path / "r.mcap")
+    refused = oracle(["export", "sufni", "r.mcap", "-o", "x.csv"], 2).err_lines[0]
+    assert refused.endswith("error: --out: 'x.csv': a Sufni SST file's name ends in .SST (Sufni lists only upper "
+                            "case; .sst is written with a warning)"), refused
+    assert cli(["export", "sufni", "r.mcap", "-o", "a.sst"]) == 0           # what the refusal says: written ...
+    warned = [line for line in capsys.readouterr().err.splitlines() if "a.sst" in line]
+    assert len(warned) == 1 and "warning" in warned[0] and "upper-case .SST" in warned[0], warned   # ... warned
+    assert (tmp_path / "a.sst").stat().st_size > 0

@@ -10,7 +10,7 @@ from forksim import outputs
 from forksim.cli.common import Parser, integer, number
 from forksim.errors import ParameterError
 from forksim.export.sst import START_UNIX_S_MAX
-from forksim.export.sufni import SENSOR_LENGTH_MAX_MM, SENSOR_LENGTH_WHY
+from forksim.export.sufni import SENSOR_LENGTH_MAX_MM, SENSOR_LENGTH_WHY, SUFNI_SUFFIX
 
 
 def main(argv: list[str]) -> int:
@@ -31,8 +31,11 @@ def main(argv: list[str]) -> int:
     sp.add_argument("--json", action="store_true", help="print what was written and the setup as JSON")
     outputs.add_overwrite_flag(sp)
     args = ap.parse_args(argv)
+    # the suffix read as the SST format's (any case); the line says what Sufni itself lists, as the
+    # warning on a lower-case name does
     outputs.output_file(args.out, inputs=[args.log], flag="--out", replace=args.overwrite,
-                        suffixes=(".sst",), what="Sufni SST file")
+                        suffixes=(".sst",), what="Sufni SST file",
+                        ends_in=f"{SUFNI_SUFFIX} (Sufni lists only upper case; .sst is written with a warning)")
 
     from forksim.export import sufni as _sufni
 
