@@ -155,3 +155,18 @@ def test_export_s_refusal_names_the_suffix_its_warning_accepts(tmp_path, oracle,
     warned = [line for line in capsys.readouterr().err.splitlines() if "a.sst" in line]
     assert len(warned) == 1 and "warning" in warned[0] and "upper-case .SST" in warned[0], warned   # ... warned
     assert (tmp_path / "a.sst").stat().st_size > 0
+
+
+# ---- 15: replay names a tuned set as the ride did ------------------------------------------------
+
+@pytest.mark.parametrize("fork", ["electronic-tuned", "electronic"])
+def test_replay_s_first_line_is_the_ride_s(tmp_path, monkeypatch, capsys, fork):
+    from forksim.cli.main import main as cli
+
+    monkeypatch.chdir(tmp_path)
+    assert cli(["ride", "--terrain", "flat", "--fork", fork, "--duration-s", "0.3", "--planar", "--out", "r.mcap",
+                "--no-progress"]) == 0
+    rode = capsys.readouterr().out.splitlines()[0]
+    assert cli(["replay", "r.mcap"]) == 0
+    assert capsys.readouterr().out.splitlines()[0] == rode
+    assert ("(tuned set electronic-tuned)" in rode) == (fork == "electronic-tuned"), rode

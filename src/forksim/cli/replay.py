@@ -100,6 +100,7 @@ def main(argv: list[str]) -> int:
     # compared before any output: a stroke the trace exceeds, too few samples, refused first
     args.comparison = _comparison(log, args) if args.against else None
     summary = _replay.summary(log)
+    summary.update(_tuned_set(log))
     checks = None
     if args.verify:
         checks = _replay.verify(log, progress=not args.no_progress)
@@ -307,6 +308,17 @@ def _sufni_outputs(log, args) -> None:
             path = plot_against(comparison, os.path.join(args.plot, AGAINST_FILE), title=log.path.stem)
             if not args.json:
                 print(f"against plot: {path}")
+
+
+def _tuned_set(log) -> dict:
+    """{"tuned_set": name} when the logged ride rode a shipped tuned set (its damper with the set's
+    params table, as `forksim ride --fork electronic-tuned` logs it), so that replay's summary names
+    it as the ride's did; else {}."""
+    from forksim.compare.tuned import tuned_set_of
+
+    cfg = log.config() or {}
+    name = tuned_set_of(cfg.get("fork"), cfg.get("params"))
+    return {"tuned_set": name} if name else {}
 
 
 def _travel_m(cfg: dict) -> float | None:

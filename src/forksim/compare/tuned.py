@@ -3,6 +3,7 @@
     shipped_names()                    # ("auto-onset-tuned", "auto-tuned", "electronic-tuned", ...)
     shipped_params("linear-tuned")     # the params table `linear-tuned` rides with
     shipped_record("linear-tuned")     # the record of the tuning run that made it
+    tuned_set_of("linear", params)     # "linear-tuned" when a ride's damper and params are that set's
 
 Each set is `tuned/<name>.toml` (a params TOML: `forksim ride --fork linear --params
 tuned/linear-tuned.toml`) with `tuned/<name>.record.json` beside it (seeds, objective,
@@ -55,3 +56,15 @@ def shipped_record(name: str) -> dict[str, Any]:
         return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as e:
         raise ParameterError(f"{path}: unreadable tuning record ({e})") from None
+
+
+def tuned_set_of(fork: str, params: Any) -> str | None:
+    """The shipped tuned set a ride of damper `fork` with this params table rode (a log's `fork` and
+    `params`, as `forksim ride --fork linear-tuned` records them: the set's damper and its table),
+    or None: the set whose damper is `fork` and whose table is `params`, key for key."""
+    if not isinstance(params, dict):
+        return None
+    for name in shipped_names():
+        if base_damper(name) == fork and shipped_params(name) == params:
+            return name
+    return None
