@@ -36,6 +36,10 @@ CASES = [
     ('at_m = 50.0', 'at_m = 30.5', "features[1].at_m", "overlaps features[0]"),
     ('kind = "drop"', 'kind = "jump"', "features[1].kind", "unknown feature kind 'jump'"),
     ('at_m = 50.0', 'at_m = 95.0', "features[1].at_m", "inside the run-out"),
+    # past the course's end, it said "ends at 1501 m, inside the run-out (starts at ...)"
+    ('at_m = 50.0', 'at_m = 1500.0', "features[1].at_m", "drop at 1500 m is past the course's end (length_m = 100 m)"),
+    ('kind = "drop"\nat_m = 50.0', 'kind = "square_edge"\nlength_m = 1.0\nat_m = 99.5', "features[1].at_m",
+     "square_edge ends at 100.5 m, past the course's end (length_m = 100 m; the run-out starts at"),
     ('at_m = 30.0', 'at_m = 5.0', "features[0].at_m", "overlaps run_in_m"),
     ('height_m = 0.3', '', "features[1].height_m", "missing"),
     ('iso_class = "C"', 'iso_class = "C"\nn_max_cycles_m = 200.0', "roughness.n_max_cycles_m",

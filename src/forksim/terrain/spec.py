@@ -269,6 +269,18 @@ def _check_band(r: RoughnessSpec | RockGarden, dx_m: float, section_m: float, so
                    f"two tapers of {r.taper_m:g} m do not fit in the {section_m:g} m section")
 
 
+def _past_course_end(ft, length_m: float, course_end_m: float) -> str:
+    """Why a feature that ends after the run-out's start is refused: where it lies, said against the
+    course's end (its length) when it reaches past it, else against the run-out."""
+    if ft.at_m >= length_m:
+        return (f"{ft.kind} at {ft.at_m:g} m is past the course's end (length_m = {length_m:g} m); features "
+                f"end before the run-out, at {course_end_m:g} m")
+    if ft.end_m > length_m:
+        return (f"{ft.kind} ends at {ft.end_m:g} m, past the course's end (length_m = {length_m:g} m; the "
+                f"run-out starts at {course_end_m:g} m)")
+    return f"{ft.kind} ends at {ft.end_m:g} m, inside the run-out (starts at {course_end_m:g} m)"
+
+
 def check_spec(spec: TerrainSpec) -> None:
     """Check bounds, band resolvability and feature order; raise TerrainError('file: key: problem')."""
     src = spec.source
@@ -291,8 +303,7 @@ def check_spec(spec: TerrainSpec) -> None:
             raise _err(src, f"{where}.at_m", f"{ft.kind} at {ft.at_m:g} m overlaps {prev_where} "
                        f"(ends at {prev_end:g} m); features must be in order, apart")
         if ft.end_m > course_end:
-            raise _err(src, f"{where}.at_m", f"{ft.kind} ends at {ft.end_m:g} m, inside the run-out "
-                       f"(starts at {course_end:g} m)")
+            raise _err(src, f"{where}.at_m", _past_course_end(ft, spec.length_m, course_end))
         if ft.end_m > ft.at_m and ft.end_m - ft.at_m < 2 * spec.dx_m:
             raise _err(src, f"{where}.length_m", f"must be >= 2 dx_m = {2 * spec.dx_m:g} m")
         if isinstance(ft, Climb) and 2.0 * ft.transition_m > ft.length_m:
