@@ -70,26 +70,31 @@ def _inputs(inputs: Iterable[str | os.PathLike | None]) -> list[pathlib.Path]:
 
 def _writable_folder(folder: pathlib.Path, shown: str, create: bool = True) -> None:
     """Create `folder` (and its parents) and prove a file can be made in it. Not `create` (a dry
-    run): prove it of the nearest folder that exists, making nothing that stays."""
+    run, or a check before the work that may yet be refused): the same proof, with the same line
+    when it fails, and the folders it had to make removed again: nothing stays."""
     for parent in (folder, *folder.parents):
         if parent.exists() and not parent.is_dir():
             raise OutputError(shown, f"{parent} is a file, not a folder")
         if parent.exists():
             break
-    if not create:
-        folder = parent
+    made = [] if folder.exists() else [p for p in (folder, *folder.parents) if not p.exists()]
     try:
-        if create:
+        try:
             folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:      # the OS names the folder it refused: `folder` or one of its parents
-        raise OutputError(shown, f"cannot create the folder {exc.filename or folder}: "
-                                 f"{exc.strerror or exc}") from None
-    try:
-        fd, probe = tempfile.mkstemp(prefix=".forksim-probe-", dir=folder)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:      # the probe's own name means nothing to the user: its folder does
-        raise OutputError(shown, f"cannot create a file in {folder}: {exc.strerror or exc}") from None
+        except OSError as exc:      # the OS names the folder it refused: `folder` or one of its parents
+            raise OutputError(shown, f"cannot create the folder {exc.filename or folder}: "
+                                     f"{exc.strerror or exc}") from None
+        try:
+            fd, probe = tempfile.mkstemp(prefix=".forksim-probe-", dir=folder)
+            os.close(fd)
+            os.unlink(probe)
+        except OSError as exc:      # the probe's own name means nothing to the user: its folder does
+            raise OutputError(shown, f"cannot create a file in {folder}: {exc.strerror or exc}") from None
+    finally:
+        if not create:
+            for p in made:          # innermost first; each still empty (only the probe was in it)
+                with contextlib.suppress(OSError):
+                    p.rmdir()
 
 
 def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),

@@ -170,3 +170,14 @@ def test_replay_s_first_line_is_the_ride_s(tmp_path, monkeypatch, capsys, fork):
     assert cli(["replay", "r.mcap"]) == 0
     assert capsys.readouterr().out.splitlines()[0] == rode
     assert ("(tuned set electronic-tuned)" in rode) == (fork == "electronic-tuned"), rode
+
+
+def test_a_dry_run_s_checks_of_a_new_folder_leave_nothing(tmp_path, monkeypatch, capsys):
+    # the checks before a run now prove a folder can be made by making it, as the run would, and
+    # take it away again: a dry run (and a run refused later) leaves no folder
+    from forksim.cli.main import main as cli
+
+    monkeypatch.chdir(tmp_path)
+    assert cli(["sweep", "spool-preload", "--dry-run", "--out", "a/b/out", "--cache", "c/cache"]) == 0
+    assert "cases" in capsys.readouterr().out
+    assert list(tmp_path.iterdir()) == []
