@@ -70,37 +70,44 @@ def _inputs(inputs: Iterable[str | os.PathLike | None]) -> list[pathlib.Path]:
 
 def _writable_folder(folder: pathlib.Path, shown: str, create: bool = True) -> None:
     """Create `folder` (and its parents) and prove a file can be made in it. Not `create` (a dry
-    run): prove it of the nearest folder that exists, making nothing that stays."""
+    run, or a check before the work that may yet be refused): the same proof, with the same line
+    when it fails, and the folders it had to make removed again: nothing stays."""
     for parent in (folder, *folder.parents):
         if parent.exists() and not parent.is_dir():
             raise OutputError(shown, f"{parent} is a file, not a folder")
         if parent.exists():
             break
-    if not create:
-        folder = parent
+    made = [] if folder.exists() else [p for p in (folder, *folder.parents) if not p.exists()]
     try:
-        if create:
+        try:
             folder.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:      # the OS names the folder it refused: `folder` or one of its parents
-        raise OutputError(shown, f"cannot create the folder {exc.filename or folder}: "
-                                 f"{exc.strerror or exc}") from None
-    try:
-        fd, probe = tempfile.mkstemp(prefix=".forksim-probe-", dir=folder)
-        os.close(fd)
-        os.unlink(probe)
-    except OSError as exc:      # the probe's own name means nothing to the user: its folder does
-        raise OutputError(shown, f"cannot create a file in {folder}: {exc.strerror or exc}") from None
+        except OSError as exc:      # the OS names the folder it refused: `folder` or one of its parents
+            raise OutputError(shown, f"cannot create the folder {exc.filename or folder}: "
+                                     f"{exc.strerror or exc}") from None
+        try:
+            fd, probe = tempfile.mkstemp(prefix=".forksim-probe-", dir=folder)
+            os.close(fd)
+            os.unlink(probe)
+        except OSError as exc:      # the probe's own name means nothing to the user: its folder does
+            raise OutputError(shown, f"cannot create a file in {folder}: {exc.strerror or exc}") from None
+    finally:
+        if not create:
+            for p in made:          # innermost first; each still empty (only the probe was in it)
+                with contextlib.suppress(OSError):
+                    p.rmdir()
 
 
 def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
                 flag: str | None = None, replace: bool = False, suffixes: Iterable[str] = (),
-                what: str = "file") -> pathlib.Path:
+                what: str = "file", ends_in: str | None = None) -> pathlib.Path:
     """A file the verb is about to write, checked (module docstring); its folder exists after.
     An existing file is refused unless `replace` (the verb's --overwrite). `suffixes`: the names
     the file's format is known by (".toml"); another is refused as usage (UsageError, exit 2: a
     params file named .json would hold TOML) after the path's own checks but before the file's
     existence is looked at (--overwrite would not make the name right), as is a name that is only
-    the suffix; an empty path is usage before anything."""
+    the suffix; an empty path is usage before anything. `ends_in`: what that refusal says the name
+    ends in, where the suffixes alone would not say all (export's ".SST (Sufni lists only upper
+    case; .sst is written with a warning)")."""
     if str(path) == "":
         raise UsageError(EMPTY_VALUE, flag)
     p = pathlib.Path(path)
@@ -116,7 +123,7 @@ def output_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
         raise UsageError(f"'{path}' is only the suffix: a {what} needs a name before {p.name} "
                          f"(e.g. ride{p.name})", flag)
     if known and p.suffix.lower() not in known:
-        raise UsageError(f"'{path}': a {what}'s name ends in {_one_of(known)}", flag)
+        raise UsageError(f"'{path}': a {what}'s name ends in {ends_in or _one_of(known)}", flag)
     if _symlink_loop(p):
         raise OutputError(shown, "is a symlink loop (it links, through other links, to itself); "
                                  "remove it or choose another path")
@@ -269,8 +276,10 @@ def figure_file(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike |
 
 
 def add_overwrite_flag(parser) -> None:
-    """The one --overwrite of every verb that writes a named file (output_file's `replace`)."""
-    parser.add_argument(OVERWRITE_FLAG, action="store_true",
+    """The one --overwrite of every verb that writes a named file (output_file's `replace`). Not given,
+    it is None, not False: a verb whose named outputs are optional refuses it without them
+    (forksim.cli.common.only_with, which then sets it False)."""
+    parser.add_argument(OVERWRITE_FLAG, action="store_true", default=None,
                         help="replace an output file that exists (without it, an existing file is refused)")
 
 
