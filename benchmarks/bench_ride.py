@@ -147,6 +147,8 @@ def _replayed_loop_cpu(cfg: RideConfig, force: np.ndarray, damping: np.ndarray,
     for n0 in range(0, n_steps, BLOCK_STEPS):
         steps = range(n0, min(n0 + BLOCK_STEPS, n_steps))
         p0 = time.process_time()
+        # two copies of the loop, not a branch or an inner loop per step: the difference between
+        # them must be the second pair of writes alone
         if twice:
             for n in steps:
                 step1(m, d)
