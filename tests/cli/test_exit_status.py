@@ -37,7 +37,9 @@ def test_a_signal_ends_a_verb_with_128_plus_its_number(tmp_path, sig, code, word
     # a calibration of 10 000 paper runs takes minutes: the signal arrives mid-fit
     proc = subprocess.Popen([*FORKSIM, "calibrate", "--max-evaluations", "10000", "--out", "fit.toml"],
                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "TQDM_DISABLE": "1"})
+                            env={**os.environ, "TQDM_DISABLE": "1"},
+                            # as in a terminal: a suite run in the background inherits SIGINT ignored
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         time.sleep(6.0)
         assert proc.poll() is None, proc.communicate()

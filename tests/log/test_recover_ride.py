@@ -32,7 +32,10 @@ def _ride(tmp_path: pathlib.Path, at_s: float, sig: str, duration_s: float = 6.0
     proc = subprocess.run([sys.executable, "-m", "forksim", "ride", "--terrain", "flat", "--planar",
                            "--duration-s", str(duration_s), "--fork", "killer:SignallingDamper", "--params",
                            str(params), "--out", str(out), "--no-progress"],
-                          capture_output=True, text=True, timeout=300, env=env)
+                          capture_output=True, text=True, timeout=300, env=env,
+                          # Ctrl-C at its default, as in a terminal: a suite run as a background job
+                          # inherits SIGINT ignored, and forksim keeps a signal it started ignoring ignored
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     return proc, out
 
 
