@@ -34,7 +34,7 @@ import threading
 
 import forksim.cli as _cli_pkg
 from forksim.cli._signals import SIGNALS, FirstSignalRaises, interrupted_line, verb_of
-from forksim.errors import ForksimError, Interrupted
+from forksim.errors import ForksimError
 
 _NOT_VERBS = {"main", "common"}
 
@@ -190,7 +190,7 @@ def run_verb(verb: str, argv: list[str], *, restore_signals: bool = True) -> int
     try:
         with _terminating_signals_raise(FirstSignalRaises(), restore_signals) as handler:
             return _exit_status(verb, argv, handler)
-    except (KeyboardInterrupt, Interrupted) as exc:    # it landed while the handlers went in
+    except KeyboardInterrupt as exc:    # (Interrupted is one) it landed while the handlers went in
         return _interrupted_status(verb, exc)
 
 
@@ -231,7 +231,7 @@ def _exit_status(verb: str, argv: list[str], handler: FirstSignalRaises | None =
             _quiet_stdout()         # the interpreter's last flush would fail again, with a traceback
         print(f"forksim {verb}: error: {_os_error_line(exc)}", file=sys.stderr)
         return 1
-    except (Interrupted, KeyboardInterrupt) as exc:
+    except KeyboardInterrupt as exc:    # Ctrl-C, or Interrupted (SIGTERM, SIGHUP)
         return _interrupted_status(verb, exc)
     except SystemExit as exc:   # argparse's --help (0), or a verb that exits itself
         return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)

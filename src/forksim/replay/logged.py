@@ -272,7 +272,7 @@ def verify(log: RideLog, *, progress: bool = True) -> list[ChannelCheck]:
     elif log.completion is not None:
         steps = log.completion.steps
     else:
-        steps = _steps_held(log, rerun_config(log).dt_s)
+        steps = _steps_held(log, float(ride_config(log)["dt_s"]))
     config = rerun_config(log, steps=steps)
     metadata, ended = {}, None
     try:
