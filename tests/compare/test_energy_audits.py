@@ -91,12 +91,13 @@ def test_the_peak_axial_fork_force_on_a_drop_is_the_force_balance_on_the_lower_l
 @pytest.mark.parametrize("damper", ["auto", "auto-onset", "auto-noqr"])
 def test_the_auto_forks_peak_axial_force_is_the_force_balance_on_the_lower_leg(name, damper):
     # Pedalling against the locked column (climb, sprint) and the square edge's hit (a valve opening
-    # within a step): the force the coupling applied (the balance) is the damper's logged force.
+    # within a step): the force the coupling applied over each step (the balance) is the logged one
+    # with the damper's share the mean of its step's start and end (forksim.fork.coupling.trapezoid).
     w = _window(name, damper)
     values, audits = ride_metrics(w)
     audit = next(a for a in audits if a.metric == "peak_fork_force_n")
     assert audit.ok, audit
-    assert values["peak_fork_force_n"] == pytest.approx(audit.independent, rel=0.005), damper
+    assert audit.value == pytest.approx(audit.independent, rel=0.005), damper
 
 
 @pytest.mark.slow
@@ -111,4 +112,6 @@ def test_on_other_seeds_the_auto_forks_landing_force_is_the_force_balance(damper
     values, audits = ride_metrics(w)
     audit = next(a for a in audits if a.metric == "peak_fork_force_n")
     assert audit.ok, audit
-    assert values["peak_fork_force_n"] == pytest.approx(audit.independent, rel=0.01), (damper, seed)
+    assert audit.value == pytest.approx(audit.independent, rel=0.01), (damper, seed)
+    # and the landing's peak, as reported, within the 3 % of the balance's
+    assert values["peak_fork_force_n"] == pytest.approx(audit.independent, rel=FORCE_BALANCE_TOLERANCE), (damper, seed)

@@ -1,6 +1,7 @@
-"""The coupling's damper predictor: the force MuJoCo applies over a step is the damper's own step
-(taken ahead at the extrapolated end rate), so it is the end-of-step force the fork logs, checked by
-a force balance on the test stand's lowers; the predictor leaves the damper as it was."""
+"""The coupling's damper predictor: the force MuJoCo applies over a step is the mean of the damper's
+force at the step's start and its own step (taken ahead at the extrapolated end rate), the forces
+the fork logs, checked by a force balance on the test stand's lowers; the predictor leaves the
+damper as it was."""
 
 import math
 
@@ -15,6 +16,7 @@ from forksim.fork import coupling as fc
 from forksim.fork.registry import make_damper
 from forksim.fork.rig import StandRig
 from forksim.fork.springs import CoilSpring, air_spring_for_sag
+from forksim.metrics.energy import applied_axial_force_n
 
 
 class Unpredicted(AutoTuningDamper):
@@ -24,8 +26,10 @@ class Unpredicted(AutoTuningDamper):
 
 
 def stand_drop_mismatch(damper, height_m=0.3):
-    """Drop the stand onto flat; per step after touchdown, |force balance on the lowers - logged axial
-    force| (the lowers: tyre force up, weight, the fork's axial force down), and the peak force."""
+    """Drop the stand onto flat; per step after touchdown, |force balance on the lowers - the axial
+    force the coupling applied, made from the logged rows| (the lowers: tyre force up, weight, the
+    fork's axial force down; forksim.metrics.energy.applied_axial_force_n: a predicted damper's
+    share is the mean of its step's start and end), and the peak force."""
     rig = StandRig(damper, air_spring_for_sag(damper=damper))
     rig.place(0.0, -height_m)
     out = rig.run(1.0)
@@ -33,19 +37,27 @@ def stand_drop_mismatch(damper, height_m=0.3):
     axle_v = out["sprung_velocity_m_s"] + out["rate_m_s"]
     # row i is the end of step i; the tyre force step i applied was computed after step i-1
     balance = out["tire_force_n"][:-1] - m * rig.g_m_s2 - m * np.diff(axle_v) / dt
-    force = out["force_n"][1:]
+    applied = applied_axial_force_n(out["force_n"], out["damper_force_n"], fc.predicts(damper))[1:]
     # off the top-out stop (whose soft limit releases over the step the fork leaves it)
     moving = out["travel_m"][1:] > 1e-3
     assert np.count_nonzero(moving) > 100
-    return float(np.max(np.abs(balance - force)[moving])), float(np.max(np.abs(force))), out
+    return float(np.max(np.abs(balance - applied)[moving])), float(np.max(np.abs(out["force_n"]))), out
+
+
+def test_the_force_applied_is_the_logged_one_with_a_predicted_dampers_share_its_steps_mean():
+    force, damper = np.array([10.0, 30.0, 20.0]), np.array([4.0, 8.0, 2.0])
+    assert np.array_equal(applied_axial_force_n(force, damper, False), force)
+    got = applied_axial_force_n(force, damper, True)
+    assert np.isnan(got[0])                                  # the first step has no start row
+    assert got[1:] == pytest.approx([30.0 - 2.0, 20.0 + 3.0])
 
 
 @pytest.mark.parametrize("name", ["auto", "auto-onset", "auto-noqr"])
 def test_on_the_stand_the_force_applied_is_the_force_logged(name):
     # A 0.3 m drop: the locked oil column takes the landing, the valves open within a few steps.
     # Within 2 %: at a direction change the applied force is the chord between the damper's steps at
-    # the two rates, off between them by how far the force bends (auto: 1.9 %, at the stop after the
-    # landing; forksim.fork.coupling's docstring); without the predictor, 4.5 %.
+    # the two rates, off between them by how far the force bends (auto: 1.0 %, auto-onset 0.3 %,
+    # auto-noqr 0.2 %; forksim.fork.coupling's docstring); without the predictor, 4.5 %.
     mismatch, peak, out = stand_drop_mismatch(make_damper(name))
     assert peak > 1500.0                       # a hard landing
     assert out["damper.locked_out"].min() == 0.0 < out["damper.locked_out"].max()
@@ -55,7 +67,7 @@ def test_on_the_stand_the_force_applied_is_the_force_logged(name):
 def test_on_the_stand_a_locked_columns_force_applied_is_the_force_logged():
     # The passive lockout's oil column (the electronic's locked circuit; the stand has no sensor for
     # the electronic itself): its force rises at k (v - q(F)) whatever the rate's change, which the
-    # last step's F + S dv left out (12 %).
+    # last step's F + S dv left out (12 %). Measured: 0.02 %.
     mismatch, peak, out = stand_drop_mismatch(make_damper("lockout"))
     assert peak > 1500.0
     assert mismatch <= 0.01 * peak, (mismatch, peak)
@@ -88,8 +100,8 @@ def test_the_electronic_predicts_the_circuit_its_next_step_runs_in(latency_s):
 
 def test_without_the_predictor_the_applied_force_lags_the_damper():
     # The linear prediction F_n + S (v' - v) leaves out how the damper's force moves at constant rate
-    # (a locked column's stiffness times the step's travel, a valve opening): 4.5 % of the peak, 2.4
-    # times the predictor's worst (1.9 %, at a direction change: the chord's bend).
+    # (a locked column's stiffness times the step's travel, a valve opening): 4.5 % of the peak, 4.5
+    # times the predictor's worst (1.0 %, at a direction change: the chord's bend).
     with_predictor = stand_drop_mismatch(AutoTuningDamper())[0]
     mismatch, peak, _ = stand_drop_mismatch(Unpredicted())
     assert mismatch > 0.03 * peak

@@ -20,6 +20,7 @@ FRICTION = "fork_friction_force_n"
 SPRING_ENERGY = "fork_spring_energy_j"
 DAMPER_STORED = "damper_stored_j"
 FORCE_BALANCE = "axial_force_balance_n"
+FORCE_APPLIED = "axial_force_applied_n"
 
 
 def energy_channels(tel: dict, config, k: slice, f: slice, model, metadata=None) -> dict[str, np.ndarray]:
@@ -44,7 +45,22 @@ def energy_channels(tel: dict, config, k: slice, f: slice, model, metadata=None)
                                       bike["front_hub_vz_m_s"], bike["pitch_rad"], axis[0], axis[1], lower_mass,
                                       config.dt_s, G_M_S2)
     out[FORCE_BALANCE] = balance[f]     # step n's balance with fork row n: the step that ends at its instant
+    from forksim.fork.coupling import predicts
+
+    damper = _damper(config, metadata)
+    out[FORCE_APPLIED] = E.applied_axial_force_n(fork["force_n"], fork["damper_force_n"], predicts(damper))[f]
     return out
+
+
+def _damper(config, metadata=None):
+    """The ride's damper, made again from its config: the params table the ride's metadata recorded
+    where it has one (a params file gone since the ride is not read again)."""
+    from forksim.fork.registry import make_damper
+
+    table = config.params          # None: the named set's defaults
+    if table is not None and metadata is not None and "params" in metadata.get("damper", {}):
+        table = json.loads(metadata["damper"]["params"])     # what the file held (make_damper's table)
+    return make_damper(config.fork, table)
 
 
 def _damper_stored(tel: dict, config, f: slice, metadata=None) -> np.ndarray:
@@ -55,12 +71,7 @@ def _damper_stored(tel: dict, config, f: slice, metadata=None) -> np.ndarray:
     if "stored_energy_j" in dmp:
         return np.asarray(dmp["stored_energy_j"][f], dtype=float)
     if all(name in dmp for name in ("p_b_pa", "p_l_pa", "p_u_pa", "p_t_pa", "x_s_m", "v_s_m_s")):
-        from forksim.fork.registry import make_damper
-
-        table = config.params          # None: the named set's defaults
-        if table is not None and metadata is not None and "params" in metadata.get("damper", {}):
-            table = json.loads(metadata["damper"]["params"])     # what the file held (make_damper's table)
-        params = make_damper(config.fork, table).params
+        params = _damper(config, metadata).params
         return E.auto_damper_stored_j(params, fork["travel_m"][f], dmp["p_b_pa"][f], dmp["p_l_pa"][f],
                                       dmp["p_u_pa"][f], dmp["p_t_pa"][f], dmp["x_s_m"][f], dmp["v_s_m_s"][f])
     return np.zeros(n)

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from forksim.compare.energy_signals import FORCE_BALANCE
+from forksim.compare.energy_signals import FORCE_APPLIED, FORCE_BALANCE
 from forksim.compare.registry import (Audit, Metric, Window, register, registered,  # noqa: F401 (the API)
                                       registered_keys)
 from forksim.errors import ParameterError
@@ -108,9 +108,8 @@ def _peak_fork_force(w: Window):
     return M.peak_abs(w.signals.fork_force_n)
 
 
-#: The force balance's peak may differ from the logged peak by this fraction (chosen: 3 %, the
-#: margin a fork designer's load case tolerates; on compare --quick every ride is within 1.6 %, the
-#: auto-tuning forks within 0.1 %).
+#: The force balance's peak may differ from the logged force's by this fraction (chosen: 3 %, the
+#: margin a fork designer's load case tolerates).
 FORCE_BALANCE_TOLERANCE = 0.03
 
 
@@ -119,17 +118,24 @@ def _audit_peak_fork_force(w: Window, value: float) -> Audit | None:
     on the fork's lower leg (lowers and front wheel): the tyre's force along the slide axis less the
     leg's mass times its acceleration (from the hub's velocity), step by step
     (forksim.metrics.energy.axial_force_balance_n). Planar rides (the comparison's): the slide axis
-    is the frame's turned by the pitch."""
+    is the frame's turned by the pitch. The balance measures the force over each step, so it is
+    held against the force the coupling applied over each step, made from the logged rows
+    (forksim.metrics.energy.applied_axial_force_n: a predicted damper's share is the mean of its
+    step's start and end), the audit's value. The reported peak is the rows' own (their samples at
+    each step's end): at a spike about a step wide (a locked column's hit at 1 ms) it exceeds the
+    applied force's, and the convergence table says how well either resolves it."""
     bal = w.signals.extra.get(FORCE_BALANCE)
-    if bal is None or not np.any(np.isfinite(bal)):
+    applied = w.signals.extra.get(FORCE_APPLIED)
+    if bal is None or applied is None or not np.any(np.isfinite(bal)):
         return None
     from forksim.metrics import measures as M
 
-    # read as the logged peak is; the balance's undefined samples (its first, a difference of the
-    # hub's velocity) hold no peak
+    # read as the logged peak is; the undefined samples (the balance's first, a difference of the
+    # hub's velocity; the applied force's first, with no start row) hold no peak
+    logged = M.peak_abs(np.nan_to_num(np.asarray(applied, dtype=float), nan=0.0))
     independent = M.peak_abs(np.nan_to_num(np.asarray(bal, dtype=float), nan=0.0))
-    return Audit("peak_fork_force_n", "force balance on the lower leg: tyre force less m a, along the axis",
-                 value, independent, FORCE_BALANCE_TOLERANCE * abs(value))
+    return Audit("peak_fork_force_n", "force balance on the lower leg (tyre force less m a, along the axis) "
+                 "against the force the step applied", logged, independent, FORCE_BALANCE_TOLERANCE * abs(logged))
 
 
 def _peak_pressure(w: Window):

@@ -21,19 +21,22 @@ The coupling law. With the joint's travel x_n and rate v_n at the start of step 
         where u_hat v_n < 0 (a direction change predicted):
         S_hat = (F_hat - F_v) / (u_hat - v_n),  F_v = damper.predict(dt, x_n + v_n dt, v_n)[0]
                                                    (the chord through its steps at both rates)
+        then the trapezoid with the damper's force at the step's start, F_d,n (`trapezoid`):
+        F_hat <- (F_d,n + F_hat) / 2,  S_hat <- S_hat / 2
       without it, or where it declines (None):
         u_hat = v_n,  F_hat = damper.force_n(),  S_hat = damper.rate_sensitivity_n_s_m()
     model.dof_damping[dof] = D_n = base + S_hat + K dt + D_f  (MuJoCo integrates joint damping implicitly)
     data.qfrc_applied[dof] = -(F_n + F_hat) + S_hat u_hat
 
 so the net generalized force MuJoCo applies over the step is
-`-(F_hat + S_hat (v_{n+1} - u_hat) + F_n + K dt v_{n+1} + D_f v_{n+1})`: the first-order
-prediction of `-F_{n+1}`, with the damper's, the spring's and the bottom-out bumper's (F_b, K_b:
-forksim.fork.bumper) force linearised and evaluated at the step's END rate, plus the seal
-friction `D_f v_{n+1}`, implicit too (a stuck fork holds, a sliding one feels its Coulomb level,
-forksim.fork.friction). That is a backward-Euler (linearly implicit) step of the fork forces,
-stable for any stiffness: the update factor of a stiff spring-damper `k, c` on mass `m` becomes
-`1 / (1 + (c + k dt) dt / m)` in place of the explicit one whose modulus exceeds 1 when
+`-(F_hat + S_hat (v_{n+1} - u_hat) + F_n + K dt v_{n+1} + D_f v_{n+1})`: the spring's and the
+bottom-out bumper's (F_b, K_b: forksim.fork.bumper) force linearised and evaluated at the step's
+END rate, plus the seal friction `D_f v_{n+1}`, implicit too (a stuck fork holds, a sliding one
+feels its Coulomb level, forksim.fork.friction), and the damper's force: a predicted damper's
+the mean of its start force and its linearised end force `F_d,{n+1}` (the trapezoidal rule),
+any other damper's its end force. The end-rate terms are a backward-Euler (linearly implicit)
+step, stable for any stiffness: the update factor of a stiff spring-damper `k, c` on mass `m`
+becomes `1 / (1 + (c + k dt) dt / m)` in place of the explicit one whose modulus exceeds 1 when
 `dt > ~2 / omega`. After the step the damper is advanced exactly once, at the step's end
 rate over the step, ending at the step's end travel (clipped to the joint's range: MuJoCo's
 limit is soft), as the Damper protocol says. `base` is any damping the MJCF gives the joint.
@@ -43,8 +46,20 @@ at a constant rate: a locked column stiffens by beta A^2 / V per metre, a valve 
 within a step. Linearised about its last step (u_hat = v_n) the applied force leaves that change
 out and lags the damper's own end-of-step force, the one the /fork row logs (by 4-11 % at the
 peaks of the auto-tuning forks in the comparison's climb, sprint and square edge). Linearised
-about its own step at the extrapolated end rate, the two agree within 0.1 % there
-(tests/compare/test_energy_audits.py; on the test stand, tests/fork/test_coupling_predictor.py).
+about its own step at the extrapolated end rate, the force applied agrees with the logged rows
+(their trapezoid) within 0.5 % there (tests/compare/test_energy_audits.py; on the test stand,
+tests/fork/test_coupling_predictor.py: within 1.0 % of the peak).
+Why the trapezoid. The end force held over the whole step (backward Euler) over-applies a rising
+force's impulse by half the step's rise: first order in dt. Where a locked column takes a landing
+its force rises by hundreds of newtons a millisecond, and at 1 ms the fork compressed late and
+passed more of the hit to the bar (drop-1.0m `auto`: landing bar peak 160 against 153 m/s^2 at
+0.25 ms). The mean of the start and end forces is second order; the comparison's convergence
+table went from 1230 to 1241 of 1251 metrics (docs/convergence.md). A predicted damper's stiffness
+lives in its state (the column's pressure), which the trapezoid keeps damped: per step
+|lambda|^2 = 1 / (1 + (omega dt)^2 / 2) on a locked column, as MuJoCo moves the travel by the end
+rate. A memoryless damper keeps backward Euler, which is L-stable: the trapezoid rings at the step
+rate on a stiff viscous law (the rigid fork's c = 1e4 N s/m on 2.8 kg: per step -0.28; its shaft
+speed on the 10 cm edge then moved 10 % between steps), and the passive dampers converge without it.
 For a memoryless damper (F(v)) both give the same force; the predictor costs one more damper
 step per physics step. At a predicted direction change it costs two: there the damper's force
 bends (a column locked one way and open the other, a valve that acts one way), and the tangent
@@ -62,8 +77,8 @@ damper's oil pressure starting a step late (1 MPa at 1.71 ms after touchdown aga
 so its change beyond the extrapolation enters w at the joint's mobility; the seal then holds
 no more than F_brk there (tests/fork/test_friction.py, the test stand's 1 m drop).
 The chord is exact at both ends and off between them by how far the force bends: on the test
-stand's 0.3 m drop up to 1.9 % of the peak (the tangent there: 0.5 %, on that path; the
-tangent's misses are the larger ones in the ride).
+stand's 0.3 m drop up to 1.0 % of the peak (1.9 % before the trapezoid; the tangent there:
+0.5 %, on that path; the tangent's misses are the larger ones in the ride).
 The joint's limit (MuJoCo's) is the hard stop behind the bumper; its force (`qfrc_constraint`
 on the dof) is logged on its own and counted in the axial force.
 
@@ -227,6 +242,21 @@ def predicted_rate(v, v_prev):
     return 2.0 * v - v_prev
 
 
+def predicts(damper) -> bool:
+    """Whether the coupling predicts this damper's step (it has a `predict` member), and so applies
+    its force over each step as the trapezoid of its start and end forces (`trapezoid`; a step
+    whose prediction it declines excepted)."""
+    return callable(getattr(damper, "predict", None))
+
+
+@njit(inline="always")
+def trapezoid(f_start, f_end, s_end):
+    """The damper's (force, rate sensitivity) over a step whose end force f_end (with its
+    sensitivity s_end to the end rate) the damper predicted: the mean of the step's start force
+    f_start and its end force, the trapezoidal rule (module docstring). Both modes."""
+    return 0.5 * (f_start + f_end), 0.5 * s_end
+
+
 @njit(inline="always")
 def chord(f_u, u, f_v, v):
     """S_hat where the predicted rate u changes direction from the start rate v (u v < 0): the
@@ -295,8 +325,9 @@ def _predict_at(fork, x, rate):
 def _prediction(fork, x, v):
     """The damper's (F_hat, S_hat, u_hat) for the step starting at (x, v) (module docstring): its
     predicted step at u_hat (at a predicted direction change, S_hat the chord through its steps at
-    v and u_hat), or its last step's force and sensitivity at u_hat = v where the prediction is
-    refused (travel outside the damper's stroke, a step that does not converge)."""
+    v and u_hat; F_hat, S_hat their trapezoid with the step's start force), or its last step's force
+    and sensitivity at u_hat = v where the prediction is refused (travel outside the damper's
+    stroke, a step that does not converge)."""
     u = predicted_rate(v, fork.fstate[FSTATE.rate_prev_m_s])
     crossing = u * v < 0.0
     fv = 0.0
@@ -307,7 +338,8 @@ def _prediction(fork, x, v):
     if _predict_at(fork, x, u):
         fu = fork.trial[BUF_FORCE]
         s = chord(fu, u, fv, v) if crossing else fork.trial[BUF_SENS]
-        return fu, s, u
+        f, s = trapezoid(fork.buf[BUF_FORCE], fu, s)
+        return f, s, u
     return fork.buf[BUF_FORCE], fork.buf[BUF_SENS], v
 
 
@@ -527,7 +559,7 @@ class ForkCoupling:
         self._damper_stiffness = getattr(damper, "position_stiffness_n_m", None)
         self._damper_k = 0.0
         #: The damper's optional predictor (forksim.damper.protocol), None without it.
-        self._predict = getattr(damper, "predict", None)
+        self._predict = damper.predict if predicts(damper) else None
         if self._predict is not None and self._damper_stiffness is not None:
             raise ParameterError(f"damper {self.damper_name} has both predict() and position_stiffness_n_m(): "
                                  f"a predicted step already moves the travel, so the stiffness would count twice")
@@ -646,7 +678,8 @@ class ForkCoupling:
         fd, s = got
         if crossing:
             s = float(chord(fd, u, fv, v))
-        return fd, s, u
+        fd, s = trapezoid(self._damper_force, fd, s)
+        return float(fd), float(s), u
 
     def _predicted(self, x: float, u: float, time_s: float) -> tuple[float, float] | None:
         """The damper's predicted step from (x, rate) at end rate u: (force, sensitivity), or None."""

@@ -149,6 +149,21 @@ def auto_damper_stored_j(params, travel_m, p_b_pa, p_l_pa, p_u_pa, p_t_pa, x_s_m
     return gas + oil + film - p.atmospheric_pressure_pa * p.rod_area_m2 * x
 
 
+def applied_axial_force_n(force_n, damper_force_n, damper_trapezoid: bool) -> np.ndarray:
+    """The axial force the fork coupling applied over each step, from its /fork rows (each the
+    step's end): the logged axial force, with the damper's share the mean of its force at the
+    step's start and end where the coupling predicts the damper (damper_trapezoid:
+    forksim.fork.coupling.predicts and .trapezoid; the first step, with no start row, NaN), else
+    as logged. What axial_force_balance_n measures, step for step."""
+    f = np.asarray(force_n, dtype=float)
+    if not damper_trapezoid:
+        return f.copy()
+    fd = np.asarray(damper_force_n, dtype=float)
+    out = np.full(f.shape, np.nan)
+    out[1:] = f[1:] - 0.5 * np.diff(fd)
+    return out
+
+
 def axial_force_balance_n(tyre_force_x_n, tyre_force_z_n, hub_vx_m_s, hub_vz_m_s, pitch_rad, axis_x: float,
                           axis_z: float, lower_mass_kg: float, dt_s: float, g_m_s2: float) -> np.ndarray:
     """The fork's axial force by a force balance on its lower leg (lowers + front wheel), step by
