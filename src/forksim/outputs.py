@@ -13,7 +13,8 @@
 - a file that exists, unless the verb was given --overwrite (`replace`): a file the user had is
   never replaced by accident. A folder output (--plot DIR, --out DIR) holds the verb's own
   named figures and reports, which each run writes again: a marker file, OUTPUT_MARKER, says
-  they are forksim's, and a folder holding one of those names without it is refused;
+  they are forksim's and lists their names, and a folder holding one of those names that its
+  marker does not list (or without a marker) is refused;
 - a folder named like a file (x.png, as a user meaning a file would give it): usage, exit 2;
 - a folder that cannot be written (probed by creating and removing a temporary file,
   which also catches read-only mounts and /proc, where permission bits say nothing for root).
@@ -159,9 +160,33 @@ def file_suffix(name: str | os.PathLike) -> str | None:
     return suffix if suffix.lower() in known else None
 
 
-#: Left in every output folder a verb writes named files into: those files are then forksim's to
-#: write again. A folder holding one of them without it (the user's own cases.csv) is refused.
+#: Left in every output folder a verb writes named files into, listing those names (one a line,
+#: after MARKER_HEADER): those files are then forksim's to write again. A folder holding one of a
+#: verb's names that its marker does not list (the user's own cases.csv, or their report.md in a
+#: folder `paper --out` marked) is refused. A marker without names (before the list) covers all.
 OUTPUT_MARKER = ".forksim-output"
+MARKER_HEADER = "forksim writes its outputs in this folder; each run replaces its own files, these:"
+
+
+def marked_names(folder: str | os.PathLike) -> frozenset[str] | None:
+    """The names folder's marker lists as forksim's: None without a marker (none are), every name
+    for a marker that lists none (written before markers listed their names: all are)."""
+    try:
+        lines = (pathlib.Path(folder) / OUTPUT_MARKER).read_text(encoding="utf-8", errors="replace").splitlines()
+    except FileNotFoundError:
+        return None
+    except OSError:          # unreadable: as without one
+        return None
+    names = frozenset(line.strip() for line in lines[1:] if line.strip())
+    return names if names else _EVERY_NAME
+
+
+class _Every(frozenset):
+    def __contains__(self, name) -> bool:
+        return True
+
+
+_EVERY_NAME = _Every()
 
 
 def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
@@ -191,24 +216,41 @@ def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | 
         raise UsageError(f"'{path}': a folder's name does not end in a file's suffix ({suffix}); "
                          f"give a folder (e.g. {d.with_name(stem)})", flag)
     theirs = [name for name in files if (d / name).exists()] if d.is_dir() else []
-    if theirs and not (d / OUTPUT_MARKER).exists():
-        raise OutputError(shown, f"holds {theirs[0]}, which forksim did not write there (no {OUTPUT_MARKER} "
-                                 f"file beside it): choose another folder, or move it")
+    listed = marked_names(d) if theirs else None
+    foreign = [name for name in theirs if listed is None or name not in listed]
+    if foreign:
+        why = (f"no {OUTPUT_MARKER} file beside it" if listed is None
+               else f"the {OUTPUT_MARKER} file beside it does not list it")
+        raise OutputError(shown, f"holds {foreign[0]}, which forksim did not write there ({why}): "
+                                 f"choose another folder, or move it")
     _writable_folder(d, shown, create)
-    if create and files:
-        _MARKS.add(d.resolve())          # marked when the first output lands (`replacing`), not before
+    if create and files:            # marked when the first output lands (`replacing`), not before
+        _MARKS.setdefault(d.resolve(), set()).update(files)
     return d
 
 
-#: The output folders this process checked, to mark as forksim's when an output is written there.
-_MARKS: set[pathlib.Path] = set()
+#: The output folders this process checked, with the names its verb writes there, to mark as
+#: forksim's when an output is written there.
+_MARKS: dict[pathlib.Path, set[str]] = {}
 
 
 def _mark(folder: pathlib.Path) -> None:
+    """List the names the verb declared for `folder` in its marker (with those listed already)."""
+    names = _MARKS.get(folder.resolve())
+    if not names:
+        return
+    listed = marked_names(folder)
+    if listed is not None and (isinstance(listed, _Every) or names <= listed):
+        return
+    text = "\n".join([MARKER_HEADER, *sorted(names | (listed or set()))]) + "\n"
     marker = folder / OUTPUT_MARKER
-    if folder.resolve() in _MARKS and not marker.exists():
-        with contextlib.suppress(OSError):   # the output itself is written; a run after asks again
-            marker.write_text("forksim writes its outputs in this folder; each run replaces its own files\n")
+    tmp = folder / f".{OUTPUT_MARKER}.part"
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        os.replace(tmp, marker)
+    except OSError:                      # the output itself is written; a run after asks again
+        with contextlib.suppress(OSError):
+            tmp.unlink()
 
 
 def safe_name(name: str, *, what: str) -> str:

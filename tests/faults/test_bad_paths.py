@@ -193,3 +193,19 @@ def test_a_full_disk_is_one_line_and_leaves_what_was_there(full_disk_runs, name,
     leftovers = [p.name for p in d.rglob("*") if p.is_file() and str(p) not in before
                  and not p.name.endswith(".partial.mcap") and "cache" not in p.parts and p.name != OUTPUT_MARKER]
     assert not leftovers, leftovers       # no temporary file left behind
+
+
+def test_a_folder_another_verb_marked_still_keeps_the_users_file_of_this_verbs_name(work, capfd):
+    # `paper --out mine` marks the folder for its fig9.png; the user's own report.md beside it is
+    # not forksim's, and `compare --out mine` must not replace it (the marker lists what it covers).
+    attempt(CLS, "paper into a new folder", ["paper", "--cycles", "0.5", "--out", "mine"], capfd, work, Expect(0),
+            extra_roots=())
+    assert "fig9.png" in (work / "mine" / OUTPUT_MARKER).read_text().splitlines()
+    write(work / "mine" / "report.md", "the user's own notes\n")
+    attempt(CLS, "compare into the folder paper marked, beside the user's report.md",
+            ["compare", "--quick", "--scenario", "climb-seated", "--damper", "linear", "--no-dyno", "--no-progress",
+             "--out", "mine"], capfd, work, Expect(1, ("mine", "report.md", "does not list it")))
+    assert (work / "mine" / "report.md").read_text() == "the user's own notes\n"
+    # and paper writes its own figure there again
+    attempt(CLS, "paper again into its own folder", ["paper", "--cycles", "0.5", "--out", "mine"], capfd, work,
+            Expect(0, may_change=frozenset({str(work / "mine" / "fig9.png")})))
