@@ -181,3 +181,14 @@ def test_a_dry_run_s_checks_of_a_new_folder_leave_nothing(tmp_path, monkeypatch,
     assert cli(["sweep", "spool-preload", "--dry-run", "--out", "a/b/out", "--cache", "c/cache"]) == 0
     assert "cases" in capsys.readouterr().out
     assert list(tmp_path.iterdir()) == []
+
+
+# ---- left open in that round: a sweep whose case its expansion refuses leaves no folder -----------
+
+def test_a_sweep_whose_case_is_refused_makes_no_output_folder(tmp_path, oracle):
+    # the spec loads (its keys and types are right); its second point's damping is out of range,
+    # which only expanding the cases finds: refused before the output folder is made
+    (tmp_path / "bad.toml").write_text('[sweep]\nname = "s"\nevaluator = "dyno"\n[base]\n"damper.spec" = "linear"\n'
+                                       '[parameters]\n"damper.damping_n_s_m" = { values = [400.0, -5.0] }\n')
+    oracle(["sweep", "bad.toml", "--out", "swd", "--no-progress"], 1, "bad.toml: point 1", "damping_n_s_m")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml"]

@@ -56,11 +56,12 @@ def main(argv: list[str]) -> int:
               f"{spec.name}: {len(cases)} cases ({len(unique)} distinct), {cached} already cached")
         return 0
     with dask_client(args.dask) as client:          # the extra and the scheduler, before any folder
+        cases = expand(spec)                        # and every case's check: a refused one makes none
         outputs.output_dir(out, inputs=[args.spec], files=SWEEP_FILES, flag="--out" if args.out else None)
         if args.cache:
             outputs.output_dir(args.cache, inputs=[args.spec], flag="--cache")
         res = run_sweep(spec, out, cache_dir=args.cache, workers=args.workers, client=client,
-                        progress=not args.no_progress, plots=not args.no_plots)
+                        progress=not args.no_progress, plots=not args.no_plots, cases=cases)
     s = res.summary
     if args.json:
         print(json.dumps(s, default=str))

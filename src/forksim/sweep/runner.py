@@ -53,9 +53,13 @@ def _cost(case: Case) -> float:
 
 def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike, *, cache_dir: str | os.PathLike | None = None,
               workers: int = 1, dask_address: str | None = None, client: Any = None, progress: bool = True,
-              plots: bool = True) -> SweepResult:
+              plots: bool = True, cases: list | None = None) -> SweepResult:
+    """Run every case of `spec` (`cases`: its expansion, `expand(spec)`, where the caller made it
+    already, e.g. before making the output folder), cached in cache_dir, tables and plots into
+    out_dir."""
     t0 = time.perf_counter()
-    cases = expand(spec)                      # validates everything before anything runs
+    if cases is None:
+        cases = expand(spec)                  # validates everything before anything runs
     if workers < 1:
         raise ParameterError(f"--workers must be >= 1, got {workers}")
     out = pathlib.Path(out_dir)
