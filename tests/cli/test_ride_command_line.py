@@ -33,7 +33,9 @@ def test_a_log_named_as_an_unfinished_one_is_usage(oracle, name):
     oracle(["ride", "--out", name, "--duration-s", "1", "--no-progress"], 2, "--out", ".partial.mcap")
 
 
-def test_a_library_message_names_the_verb_once(oracle):
-    # "forksim ride: error: ride: --start-x-m 339 ..." said ride twice
-    out = oracle(["ride", "--start-x-m", "339", "--no-log", "--no-progress"], 1, "--start-x-m 339")
+def test_a_start_past_the_course_is_the_flag_s_usage_and_names_the_verb_once(oracle):
+    # "forksim ride: error: ride: --start-x-m 339 ..." said ride twice, and exited 1: the flag's value
+    # is out of its range (the course's, known once the terrain is), which is usage
+    out = oracle(["ride", "--start-x-m", "339", "--no-log", "--no-progress"], 2, "--start-x-m: 339",
+                 "past the end of the course")
     assert not out.err_lines[0].startswith("forksim ride: error: ride:"), out.err_lines[0]

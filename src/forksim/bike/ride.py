@@ -99,8 +99,9 @@ class RideRun:
         #: a process compiling the fork's kernels meanwhile (start_fork_compile), or None
         self.compile_helper = None
         if ride.course_end_x_m <= float(ride.data.xpos[ride.model.body("front_wheel").id][0]):
-            raise ParameterError(f"ride: --start-x-m {config.start_x_m:g} (start_x_m) puts the front wheel past the end "
-                                 f"of the course ({ride.terrain.length_m:g} m long)")
+            raise ParameterError(source="ride", key="start_x_m",
+                                 problem=f"{config.start_x_m:g} puts the front wheel past the end of the course "
+                                         f"({ride.terrain.length_m:g} m long)")
 
     # -- the ride -------------------------------------------------------------------------------
     def run(self) -> RideResult:

@@ -8,7 +8,7 @@ import pathlib
 import re
 
 from forksim.cli.common import Parser, check_fork, flag_type, input_path, resolving
-from forksim.errors import ForksimError, UsageError
+from forksim.errors import ForksimError, ParameterError, UsageError
 
 
 def _parser():
@@ -182,6 +182,11 @@ def main(argv: list[str]) -> int:
 
     try:
         result = run_ride(config, log_path=log_path, progress=not args.no_progress)
+    except ParameterError as exc:
+        if exc.key == "start_x_m":      # the flag's value is out of the course's range: usage
+            raise UsageError(exc.problem, "--start-x-m") from None
+        _report_partial(log_path, exc, args.json)
+        raise
     except (ForksimError, KeyboardInterrupt) as exc:
         _report_partial(log_path, exc, args.json)
         raise
