@@ -169,24 +169,19 @@ MARKER_HEADER = "forksim writes its outputs in this folder; each run replaces it
 
 
 def marked_names(folder: str | os.PathLike) -> frozenset[str] | None:
-    """The names folder's marker lists as forksim's: None without a marker (none are), every name
-    for a marker that lists none (written before markers listed their names: all are)."""
+    """The names folder's marker lists as forksim's: None without a (readable) marker, the empty
+    set for a marker that lists none (one written before markers listed their names: it covers
+    every name, `covers`)."""
     try:
         lines = (pathlib.Path(folder) / OUTPUT_MARKER).read_text(encoding="utf-8", errors="replace").splitlines()
-    except FileNotFoundError:
+    except OSError:          # none, or unreadable: as without one
         return None
-    except OSError:          # unreadable: as without one
-        return None
-    names = frozenset(line.strip() for line in lines[1:] if line.strip())
-    return names if names else _EVERY_NAME
+    return frozenset(line.strip() for line in lines[1:] if line.strip())
 
 
-class _Every(frozenset):
-    def __contains__(self, name) -> bool:
-        return True
-
-
-_EVERY_NAME = _Every()
+def covers(listed: frozenset[str] | None, name: str) -> bool:
+    """Whether a marker that lists `listed` (marked_names) makes `name` forksim's file."""
+    return listed is not None and (not listed or name in listed)
 
 
 def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | None] = (),
@@ -217,7 +212,7 @@ def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | 
                          f"give a folder (e.g. {d.with_name(stem)})", flag)
     theirs = [name for name in files if (d / name).exists()] if d.is_dir() else []
     listed = marked_names(d) if theirs else None
-    foreign = [name for name in theirs if listed is None or name not in listed]
+    foreign = [name for name in theirs if not covers(listed, name)]
     if foreign:
         why = (f"no {OUTPUT_MARKER} file beside it" if listed is None
                else f"the {OUTPUT_MARKER} file beside it does not list it")
@@ -240,11 +235,11 @@ def _mark(folder: pathlib.Path) -> None:
     if not names:
         return
     listed = marked_names(folder)
-    if listed is not None and (isinstance(listed, _Every) or names <= listed):
+    if all(covers(listed, name) for name in names):
         return
     text = "\n".join([MARKER_HEADER, *sorted(names | (listed or set()))]) + "\n"
     marker = folder / OUTPUT_MARKER
-    tmp = folder / f".{OUTPUT_MARKER}.part"
+    tmp = folder / f"{OUTPUT_MARKER}.part"
     try:
         tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, marker)
