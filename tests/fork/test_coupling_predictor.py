@@ -37,7 +37,8 @@ def stand_drop_mismatch(damper, height_m=0.3):
     axle_v = out["sprung_velocity_m_s"] + out["rate_m_s"]
     # row i is the end of step i; the tyre force step i applied was computed after step i-1
     balance = out["tire_force_n"][:-1] - m * rig.g_m_s2 - m * np.diff(axle_v) / dt
-    applied = applied_axial_force_n(out["force_n"], out["damper_force_n"], fc.predicts(damper))[1:]
+    trapezoid = fc.trapezoid_rows(damper, out["rate_m_s"]) if fc.predicts(damper) else None
+    applied = applied_axial_force_n(out["force_n"], out["damper_force_n"], trapezoid)[1:]
     # off the top-out stop (whose soft limit releases over the step the fork leaves it)
     moving = out["travel_m"][1:] > 1e-3
     assert np.count_nonzero(moving) > 100
@@ -45,19 +46,29 @@ def stand_drop_mismatch(damper, height_m=0.3):
 
 
 def test_the_force_applied_is_the_logged_one_with_a_predicted_dampers_share_its_steps_mean():
-    force, damper = np.array([10.0, 30.0, 20.0]), np.array([4.0, 8.0, 2.0])
-    assert np.array_equal(applied_axial_force_n(force, damper, False), force)
-    got = applied_axial_force_n(force, damper, True)
-    assert np.isnan(got[0])                                  # the first step has no start row
-    assert got[1:] == pytest.approx([30.0 - 2.0, 20.0 + 3.0])
+    force, damper = np.array([10.0, 30.0, 20.0, 25.0, 15.0]), np.array([4.0, 8.0, 2.0, 6.0, 3.0])
+    assert np.array_equal(applied_axial_force_n(force, damper), force)
+    got = applied_axial_force_n(force, damper, np.array([True, True, True, False, True]))
+    assert np.isnan(got[:2]).all()                 # the rule cannot be read for the first two rows
+    assert got[2:] == pytest.approx([20.0 + 3.0, 25.0, 15.0 + 1.5])
+
+
+def test_the_trapezoid_is_read_from_the_rates_as_the_coupling_takes_it():
+    # rates at the rows (steps' ends): a step's start rate is the row before's; its predicted end
+    # rate 2 v_n - v_{n-1} changing sign is a direction change, where the end force is kept
+    rates = np.array([0.5, 0.4, 0.1, -0.3, -0.2, 0.3])
+    assert fc.trapezoid_rows(LinearDamper(), rates).tolist() == [False] * 6    # no predict: none
+    # row 2: start 0.4, before 0.5 -> u 0.3, same sign; row 3: 0.1, 0.4 -> -0.2, a change;
+    # row 4: -0.3, 0.1 -> -0.7, same; row 5: -0.2, -0.3 -> -0.1, same
+    assert fc.trapezoid_rows(AutoTuningDamper(), rates).tolist() == [False, False, True, False, True, True]
 
 
 @pytest.mark.parametrize("name", ["auto", "auto-onset", "auto-noqr"])
 def test_on_the_stand_the_force_applied_is_the_force_logged(name):
     # A 0.3 m drop: the locked oil column takes the landing, the valves open within a few steps.
     # Within 2 %: at a direction change the applied force is the chord between the damper's steps at
-    # the two rates, off between them by how far the force bends (auto: 1.0 %, auto-onset 0.3 %,
-    # auto-noqr 0.2 %; forksim.fork.coupling's docstring); without the predictor, 4.5 %.
+    # the two rates, off between them by how far the force bends (auto: 1.1 %, auto-onset 0.4 %,
+    # auto-noqr 0.5 %; forksim.fork.coupling's docstring); without the predictor, 4.5 %.
     mismatch, peak, out = stand_drop_mismatch(make_damper(name))
     assert peak > 1500.0                       # a hard landing
     assert out["damper.locked_out"].min() == 0.0 < out["damper.locked_out"].max()
@@ -100,8 +111,8 @@ def test_the_electronic_predicts_the_circuit_its_next_step_runs_in(latency_s):
 
 def test_without_the_predictor_the_applied_force_lags_the_damper():
     # The linear prediction F_n + S (v' - v) leaves out how the damper's force moves at constant rate
-    # (a locked column's stiffness times the step's travel, a valve opening): 4.5 % of the peak, 4.5
-    # times the predictor's worst (1.0 %, at a direction change: the chord's bend).
+    # (a locked column's stiffness times the step's travel, a valve opening): 4.5 % of the peak, 4.1
+    # times the predictor's worst (1.1 %, at a direction change: the chord's bend).
     with_predictor = stand_drop_mismatch(AutoTuningDamper())[0]
     mismatch, peak, _ = stand_drop_mismatch(Unpredicted())
     assert mismatch > 0.03 * peak

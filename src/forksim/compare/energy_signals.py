@@ -45,10 +45,11 @@ def energy_channels(tel: dict, config, k: slice, f: slice, model, metadata=None)
                                       bike["front_hub_vz_m_s"], bike["pitch_rad"], axis[0], axis[1], lower_mass,
                                       config.dt_s, G_M_S2)
     out[FORCE_BALANCE] = balance[f]     # step n's balance with fork row n: the step that ends at its instant
-    from forksim.fork.coupling import predicts
+    from forksim.fork.coupling import predicts, trapezoid_rows
 
     damper = _damper(config, metadata)
-    out[FORCE_APPLIED] = E.applied_axial_force_n(fork["force_n"], fork["damper_force_n"], predicts(damper))[f]
+    trapezoid = trapezoid_rows(damper, fork["rate_m_s"]) if predicts(damper) else None
+    out[FORCE_APPLIED] = E.applied_axial_force_n(fork["force_n"], fork["damper_force_n"], trapezoid)[f]
     return out
 
 

@@ -21,7 +21,7 @@ The coupling law. With the joint's travel x_n and rate v_n at the start of step 
         where u_hat v_n < 0 (a direction change predicted):
         S_hat = (F_hat - F_v) / (u_hat - v_n),  F_v = damper.predict(dt, x_n + v_n dt, v_n)[0]
                                                    (the chord through its steps at both rates)
-        then the trapezoid with the damper's force at the step's start, F_d,n (`trapezoid`):
+        elsewhere the trapezoid with the damper's force at the step's start, F_d,n (`trapezoid`):
         F_hat <- (F_d,n + F_hat) / 2,  S_hat <- S_hat / 2
       without it, or where it declines (None):
         u_hat = v_n,  F_hat = damper.force_n(),  S_hat = damper.rate_sensitivity_n_s_m()
@@ -48,18 +48,22 @@ out and lags the damper's own end-of-step force, the one the /fork row logs (by 
 peaks of the auto-tuning forks in the comparison's climb, sprint and square edge). Linearised
 about its own step at the extrapolated end rate, the force applied agrees with the logged rows
 (their trapezoid) within 0.5 % there (tests/compare/test_energy_audits.py; on the test stand,
-tests/fork/test_coupling_predictor.py: within 1.0 % of the peak).
+tests/fork/test_coupling_predictor.py: within 1.1 % of the peak).
 Why the trapezoid. The end force held over the whole step (backward Euler) over-applies a rising
 force's impulse by half the step's rise: first order in dt. Where a locked column takes a landing
 its force rises by hundreds of newtons a millisecond, and at 1 ms the fork compressed late and
 passed more of the hit to the bar (drop-1.0m `auto`: landing bar peak 160 against 153 m/s^2 at
 0.25 ms). The mean of the start and end forces is second order; the comparison's convergence
-table went from 1230 to 1241 of 1251 metrics (docs/convergence.md). A predicted damper's stiffness
+table went from 1230 to 1238 of 1251 metrics (docs/convergence.md). A predicted damper's stiffness
 lives in its state (the column's pressure), which the trapezoid keeps damped: per step
 |lambda|^2 = 1 / (1 + (omega dt)^2 / 2) on a locked column, as MuJoCo moves the travel by the end
 rate. A memoryless damper keeps backward Euler, which is L-stable: the trapezoid rings at the step
 rate on a stiff viscous law (the rigid fork's c = 1e4 N s/m on 2.8 kg: per step -0.28; its shaft
 speed on the 10 cm edge then moved 10 % between steps), and the passive dampers converge without it.
+Nor is the trapezoid taken at a predicted direction change: the damper's force bends there (the
+chord's case), the trapezoid's second order does not hold, and its half slope let a fork stopping
+into a lock chatter with period 2 (`auto-onset-tuned`, drop-0.6m, at the stop near 104 mm: the
+force-balance audit 5.3 % off); the end force, backward Euler, damps it as before.
 For a memoryless damper (F(v)) both give the same force; the predictor costs one more damper
 step per physics step. At a predicted direction change it costs two: there the damper's force
 bends (a column locked one way and open the other, a valve that acts one way), and the tangent
@@ -77,7 +81,7 @@ damper's oil pressure starting a step late (1 MPa at 1.71 ms after touchdown aga
 so its change beyond the extrapolation enters w at the joint's mobility; the seal then holds
 no more than F_brk there (tests/fork/test_friction.py, the test stand's 1 m drop).
 The chord is exact at both ends and off between them by how far the force bends: on the test
-stand's 0.3 m drop up to 1.0 % of the peak (1.9 % before the trapezoid; the tangent there:
+stand's 0.3 m drop up to 1.1 % of the peak (1.9 % before the trapezoid; the tangent there:
 0.5 %, on that path; the tangent's misses are the larger ones in the ride).
 The joint's limit (MuJoCo's) is the hard stop behind the bumper; its force (`qfrc_constraint`
 on the dof) is logged on its own and counted in the axial force.
@@ -242,11 +246,33 @@ def predicted_rate(v, v_prev):
     return 2.0 * v - v_prev
 
 
+@njit(inline="always")
+def direction_change(u, v):
+    """Whether the step starting at rate v, its end rate predicted at u (predicted_rate), changes
+    direction: where the coupling takes the chord (`chord`) and keeps the damper's end force (no
+    `trapezoid`). Both modes, and on arrays (`trapezoid_rows`)."""
+    return u * v < 0.0
+
+
 def predicts(damper) -> bool:
     """Whether the coupling predicts this damper's step (it has a `predict` member), and so applies
-    its force over each step as the trapezoid of its start and end forces (`trapezoid`; a step
-    whose prediction it declines excepted)."""
+    its force over each step as the trapezoid of its start and end forces (`trapezoid`; a step that
+    changes direction, or whose prediction it declines, excepted)."""
     return callable(getattr(damper, "predict", None))
+
+
+def trapezoid_rows(damper, rate_m_s) -> np.ndarray:
+    """For a ride's /fork rows (each a step's end, `rate_m_s` their rates): whether the coupling
+    applied the damper's trapezoid over the step ending at each row (`predicts` and no
+    `direction_change`; a declined prediction, rare, is not seen here). A step's start rate is the
+    row before's rate, and the rate before it the row before that's, so the first two rows are
+    not known: False."""
+    v = np.asarray(rate_m_s, dtype=float)
+    out = np.zeros(v.shape, dtype=bool)
+    if predicts(damper) and v.size > 2:
+        start, before = v[1:-1], v[:-2]
+        out[2:] = ~direction_change.py_func(predicted_rate.py_func(start, before), start)
+    return out
 
 
 @njit(inline="always")
@@ -325,11 +351,11 @@ def _predict_at(fork, x, rate):
 def _prediction(fork, x, v):
     """The damper's (F_hat, S_hat, u_hat) for the step starting at (x, v) (module docstring): its
     predicted step at u_hat (at a predicted direction change, S_hat the chord through its steps at
-    v and u_hat; F_hat, S_hat their trapezoid with the step's start force), or its last step's force
+    v and u_hat; elsewhere F_hat, S_hat their trapezoid with the step's start force), or its last step's force
     and sensitivity at u_hat = v where the prediction is refused (travel outside the damper's
     stroke, a step that does not converge)."""
     u = predicted_rate(v, fork.fstate[FSTATE.rate_prev_m_s])
-    crossing = u * v < 0.0
+    crossing = direction_change(u, v)
     fv = 0.0
     if crossing:            # the step at v first: the one at u is the one _advance starts from
         if not _predict_at(fork, x, v):
@@ -337,8 +363,9 @@ def _prediction(fork, x, v):
         fv = fork.trial[BUF_FORCE]
     if _predict_at(fork, x, u):
         fu = fork.trial[BUF_FORCE]
-        s = chord(fu, u, fv, v) if crossing else fork.trial[BUF_SENS]
-        f, s = trapezoid(fork.buf[BUF_FORCE], fu, s)
+        if crossing:
+            return fu, chord(fu, u, fv, v), u
+        f, s = trapezoid(fork.buf[BUF_FORCE], fu, fork.trial[BUF_SENS])
         return f, s, u
     return fork.buf[BUF_FORCE], fork.buf[BUF_SENS], v
 
@@ -666,7 +693,7 @@ class ForkCoupling:
             return self._damper_force, self._sens, v
         u = float(predicted_rate(v, float(self._fstate[FSTATE.rate_prev_m_s])))
         fv = 0.0
-        crossing = u * v < 0.0
+        crossing = bool(direction_change(u, v))
         if crossing:
             got = self._predicted(x, v, time_s)
             if got is None:
@@ -677,7 +704,7 @@ class ForkCoupling:
             return self._damper_force, self._sens, v
         fd, s = got
         if crossing:
-            s = float(chord(fd, u, fv, v))
+            return fd, float(chord(fd, u, fv, v)), u
         fd, s = trapezoid(self._damper_force, fd, s)
         return float(fd), float(s), u
 

@@ -149,18 +149,23 @@ def auto_damper_stored_j(params, travel_m, p_b_pa, p_l_pa, p_u_pa, p_t_pa, x_s_m
     return gas + oil + film - p.atmospheric_pressure_pa * p.rod_area_m2 * x
 
 
-def applied_axial_force_n(force_n, damper_force_n, damper_trapezoid: bool) -> np.ndarray:
+def applied_axial_force_n(force_n, damper_force_n, trapezoid=None) -> np.ndarray:
     """The axial force the fork coupling applied over each step, from its /fork rows (each the
     step's end): the logged axial force, with the damper's share the mean of its force at the
-    step's start and end where the coupling predicts the damper (damper_trapezoid:
-    forksim.fork.coupling.predicts and .trapezoid; the first step, with no start row, NaN), else
-    as logged. What axial_force_balance_n measures, step for step."""
+    step's start and end on the rows where `trapezoid` (a bool per row:
+    forksim.fork.coupling.trapezoid_rows) holds, as logged elsewhere (None: everywhere). The rows
+    the coupling's rule cannot be read for (trapezoid_rows' first two) are NaN. What
+    axial_force_balance_n measures, step for step."""
     f = np.asarray(force_n, dtype=float)
-    if not damper_trapezoid:
+    if trapezoid is None:
         return f.copy()
     fd = np.asarray(damper_force_n, dtype=float)
-    out = np.full(f.shape, np.nan)
-    out[1:] = f[1:] - 0.5 * np.diff(fd)
+    out = f.copy()
+    half_change = np.zeros(f.shape)
+    half_change[1:] = 0.5 * np.diff(fd)
+    t = np.asarray(trapezoid, dtype=bool)
+    out[t] -= half_change[t]
+    out[:2] = np.nan
     return out
 
 
