@@ -1,9 +1,15 @@
 """forksim.jit: the numba cache lives in one digest-named directory under NUMBA_CACHE_DIR (or the
-user's or the system's cache), survives two processes compiling at once, and a read-only system
-compiles in memory without a word."""
+user's or the system's cache), survives two processes compiling at once, sets a damaged entry
+aside and compiles it afresh, a read-only system (even one with no usable temporary directory)
+compiles in memory without a word, and a second install sharing the folder is not taken for the
+first (the ride's "kernels compiled" stamp is keyed to install_key)."""
 
 import os
 import pathlib
+import pickle
+import random
+import resource
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -31,12 +37,12 @@ CHILD = textwrap.dedent("""
 """)
 
 
-def _child(env_extra: dict, cwd) -> subprocess.Popen:
+def _child(env_extra: dict, cwd, code: str = CHILD, preexec=None) -> subprocess.Popen:
     env = dict(os.environ)
     env.pop("NUMBA_CACHE_DIR", None)
     env.update(env_extra)
-    return subprocess.Popen([sys.executable, "-c", CHILD], env=env, cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen([sys.executable, "-c", code], env=env, cwd=cwd, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=preexec)
 
 
 def _result(p: subprocess.Popen) -> tuple[dict, str]:
@@ -78,6 +84,100 @@ def test_with_nowhere_to_write_it_compiles_in_memory_silently(tmp_path):
     r, err = _result(_child(env, tmp_path))
     assert r["where"] is None and r["ok"] and r["f"] == 350.0
     assert err == ""
+
+
+def _no_file_can_grow() -> None:
+    """In the child: RLIMIT_FSIZE 0, so no file anywhere can be written, even by root: tempfile then
+    finds no usable temporary directory (it writes a few bytes to each candidate to tell)."""
+    resource.setrlimit(resource.RLIMIT_FSIZE, (0, resource.getrlimit(resource.RLIMIT_FSIZE)[1]))
+
+
+def test_with_no_usable_temporary_directory_it_compiles_in_memory_silently(tmp_path):
+    """A hostile user's finding: as `nobody` with no home and /tmp, /var/tmp and the working folder
+    read-only, cache_location() raised tempfile's "No usable temporary directory found"."""
+    env = {"NUMBA_CACHE_DIR": "/proc/forksim-a", "XDG_CACHE_HOME": "/proc/forksim-b", "HOME": "/proc/forksim-c",
+           "TMPDIR": "/proc/forksim-d"}
+    probe = _child(env, tmp_path, "import tempfile; tempfile.gettempdir()", _no_file_can_grow)
+    _, err = probe.communicate(timeout=60)
+    assert probe.returncode != 0 and "No usable temporary directory" in err     # the condition holds
+    r, err = _result(_child(env, tmp_path, preexec=_no_file_can_grow))
+    assert r["where"] is None and r["ok"] and r["f"] == 350.0 and r["area"] == pytest.approx(0.05)
+    assert err == ""
+
+
+def _cut(data: bytes) -> bytes:
+    return data[:len(data) // 2]
+
+
+def _same_size_garbage(data: bytes) -> bytes:
+    return random.Random(8).randbytes(len(data))
+
+
+@pytest.mark.parametrize("damage", [_cut, _same_size_garbage, lambda data: b""], ids=["cut", "garbage", "empty"])
+@pytest.mark.parametrize("suffix", [".nbi", ".nbc"])
+def test_a_damaged_entry_is_set_aside_and_compiled_afresh(tmp_path, suffix, damage):
+    """spring_law is called from Python, so numba itself reads its entry: damaged, it raised."""
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "nb"), "XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    first, _ = _result(_child(env, tmp_path))
+    (entry,) = pathlib.Path(first["where"]).glob(f"*/springs.spring_law-*{suffix}")
+    damaged = damage(entry.read_bytes())
+    entry.write_bytes(damaged)
+    r, err = _result(_child(env, tmp_path))
+    assert err == "" and (r["f"], r["k"], r["area"]) == (first["f"], first["k"], first["area"])
+    assert r["misses"] == 1 and r["hits"] == 1             # the damaged one compiled again, the other loaded
+    (kept,) = entry.parent.glob(f"{entry.name}.damaged-*")  # the damaged file kept, beside
+    assert kept.read_bytes() == damaged
+    assert jit.whole_pickles(entry.read_bytes())           # and the entry written afresh
+    again, _ = _result(_child(env, tmp_path))
+    assert again["hits"] == 2 and again["misses"] == 0
+
+
+def test_whole_pickles_tells_a_cache_entry_from_damage():
+    whole = pickle.dumps("0.68.1") + pickle.dumps((b"stamp", {"key": "x.1.nbc"}), protocol=5)
+    assert jit.whole_pickles(whole) and jit.whole_pickles(pickle.dumps(None))
+    assert not jit.whole_pickles(b"")
+    assert not jit.whole_pickles(whole[:-1])                   # cut anywhere: no STOP
+    assert not jit.whole_pickles(whole + b"\x00")              # bytes after the last pickle
+    assert not jit.whole_pickles(b"." + bytes(20))             # a STOP then garbage
+    rng = random.Random(8)
+    assert not any(jit.whole_pickles(rng.randbytes(len(whole))) for _ in range(200))
+
+
+# A child, maybe of another install of forksim: what the ride would say about the kernels in a
+# shared cache folder, and whether it would start the second compile process.
+RIDE_CHILD = textwrap.dedent("""
+    import json
+    from forksim.jit import cache_location
+    from forksim.bike import ride
+    where = cache_location()
+    helper = ride.start_fork_compile()
+    if helper is not None:
+        helper.kill()
+        helper.wait()
+    print(json.dumps(dict(module=ride.__file__, where=where, note=ride.kernels_note(where),
+                          helper=helper is not None)))
+""")
+
+
+def test_a_second_install_sharing_the_cache_folder_compiles_and_says_so(tmp_path):
+    """A hostile user's finding: two installs of the same forksim share `forksim-<digest>`, but
+    numba's entries depend on the install's path, so the second one's first ride said "loading
+    compiled kernels" through its whole compile and never started the second compile process."""
+    import forksim
+    from forksim.bike import ride
+
+    pkg = pathlib.Path(forksim.__file__).parent
+    other = tmp_path / "other-install"
+    shutil.copytree(pkg, other / "forksim", ignore=shutil.ignore_patterns("__pycache__"))
+    env = {"NUMBA_CACHE_DIR": str(tmp_path / "nb"), "XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    folder = tmp_path / "nb" / f"forksim-{jit.sources_digest()}"
+    folder.mkdir(parents=True)
+    (folder / ride._WARM_STAMP).touch()                        # this install's ride has compiled there
+    mine, _ = _result(_child(env, tmp_path, RIDE_CHILD))
+    theirs, _ = _result(_child({**env, "PYTHONPATH": str(other)}, tmp_path, RIDE_CHILD))
+    assert pathlib.Path(theirs["module"]).is_relative_to(other) and theirs["where"] == mine["where"] == str(folder)
+    assert (mine["note"], mine["helper"]) == ("loading compiled kernels", False)
+    assert theirs["note"].startswith("compiling kernels: first run after an install") and theirs["helper"]
 
 
 def test_a_forksim_file_that_compiles_must_be_listed(tmp_path, monkeypatch):

@@ -13,10 +13,27 @@ cache miss (its documented behaviour), so a reader never sees half a file.
 Where: `forksim-<digest>` under NUMBA_CACHE_DIR when that is set (numba's documented cache
 location setting), else under the user's cache directory ($XDG_CACHE_HOME, or ~/.cache,
 then `forksim/`), else under the system's temporary directory; the first of them that can
-be written. Where none can (a read-only install in a sandbox), functions compile in memory
-on first use, as without caching, and nothing is written. `cache_location()` says which.
-The directory is given to numba by setting `numba.config.CACHE_DIR` (the runtime value of
-NUMBA_CACHE_DIR) for the moment each forksim function is decorated, and restoring it.
+be written. Where none can (a read-only install in a sandbox, no home and no usable
+temporary directory), functions compile in memory on first use, as without caching, and
+nothing is written. `cache_location()` says which. The directory is given to numba by
+setting `numba.config.CACHE_DIR` (the runtime value of NUMBA_CACHE_DIR) for the moment each
+forksim function is decorated, and restoring it.
+
+Damaged entries. numba stores each entry as pickles (an index file `.nbi`, a data file
+`.nbc`) and treats a missing file as a cache miss, but a cut or overwritten one makes the
+call that loads it raise (pickle's UnpicklingError, EOFError...). So before the first
+function is decorated, `cache_location()` reads every entry's opcodes (pickletools, which
+runs none of them) and renames an entry whose bytes are not whole pickles to
+`<name>.damaged-<random>`, beside it: numba then compiles and writes that function afresh,
+quietly, and the damaged file is kept. Damage that still reaches numba (a well-formed pickle
+of the wrong thing) becomes one KernelCacheError naming the folder (`cache_damage`).
+
+What numba's entries depend on, beyond the digest: the folder each compiled source sits in
+(numba keeps one subfolder per source folder path, so two installs of the same forksim share
+`forksim-<digest>` but not its entries), the source files' modification times and sizes
+(numba before 0.68 stamps each entry with them), the Python version and the CPU it compiles
+for. `install_key()` digests them, for code that must know whether this installation's
+entries are there (the ride's "kernels compiled" stamp, forksim.bike.ride).
 
 Named indices. Compiled code reads packed arrays by index; `named_indices` turns a tuple of
 field names into a namedtuple of their positions, which numba folds into constants, so a
@@ -31,12 +48,19 @@ import functools
 import hashlib
 import importlib.resources
 import inspect
+import io
+import logging
 import os
 import pathlib
+import pickletools
+import sys
 import tempfile
 import threading
+import uuid
 
 import numba
+
+from forksim.errors import ForksimError
 
 #: Every forksim source file with functions compiled through `njit` (package-relative).
 #: `njit` refuses a function from a file not listed here, so the digest cannot miss one.
@@ -84,20 +108,122 @@ def _writable_dir(path: pathlib.Path) -> bool:
         return False
 
 
-@functools.cache
-def cache_location() -> str | None:
-    """The directory forksim's compiled functions are cached in, or None (compiled in memory)."""
-    name = f"forksim-{sources_digest()}"
+def _cache_bases() -> list[pathlib.Path]:
+    """Where forksim's cache folder may go, in order (module docstring); a place that cannot even
+    be named (no home directory, no usable temporary directory) is left out."""
     bases = []
     if numba.config.CACHE_DIR:   # NUMBA_CACHE_DIR, as numba read it
         bases.append(pathlib.Path(numba.config.CACHE_DIR))
     xdg = os.environ.get("XDG_CACHE_HOME")
-    bases.append(pathlib.Path(xdg) / "forksim" if xdg else pathlib.Path.home() / ".cache" / "forksim")
-    bases.append(pathlib.Path(tempfile.gettempdir()) / f"forksim-{os.getuid() if hasattr(os, 'getuid') else 0}")
-    for base in bases:
+    try:
+        bases.append(pathlib.Path(xdg) / "forksim" if xdg else pathlib.Path.home() / ".cache" / "forksim")
+    except RuntimeError:        # "Could not determine home directory"
+        pass
+    try:
+        tmp = tempfile.gettempdir()
+    except OSError:             # FileNotFoundError: "No usable temporary directory found in [...]"
+        return bases
+    bases.append(pathlib.Path(tmp) / f"forksim-{os.getuid() if hasattr(os, 'getuid') else 0}")
+    return bases
+
+
+@functools.cache
+def cache_location() -> str | None:
+    """The directory forksim's compiled functions are cached in, or None (compiled in memory);
+    its damaged entries are set aside first (module docstring)."""
+    name = f"forksim-{sources_digest()}"
+    for base in _cache_bases():
         if _writable_dir(base / name):
+            _set_damaged_entries_aside(base / name)
             return str(base / name)
     return None
+
+
+def whole_pickles(data: bytes) -> bool:
+    """Whether `data` is one or more complete pickles back to back, to its last byte (how numba
+    writes a cache entry), judged from the opcodes alone: nothing in it is run or imported."""
+    stream = io.BytesIO(data)
+    try:
+        while True:
+            for _ in pickletools.genops(stream):    # to the pickle's STOP, or raises
+                pass
+            if stream.tell() == len(data):
+                return True
+    except Exception:   # noqa: BLE001 -- garbage raises ValueError, UnicodeDecodeError, ... (cut: ValueError)
+        return False
+
+
+def _set_damaged_entries_aside(folder: pathlib.Path) -> None:
+    """Rename every numba entry (`.nbi`, `.nbc`) under `folder` that is not whole pickles to
+    `<name>.damaged-<random>`: numba then compiles that function afresh. Measured: ~30 ms for a
+    ride's ~110 entries (4.6 MB). A file another process replaces meanwhile is at worst set aside
+    whole (a cache miss, compiled again); nothing is deleted."""
+    try:
+        subfolders = [e.path for e in os.scandir(folder) if e.is_dir(follow_symlinks=False)]
+    except OSError:
+        return
+    for sub in subfolders:
+        try:
+            entries = [e.path for e in os.scandir(sub) if e.name.endswith((".nbi", ".nbc")) and e.is_file()]
+        except OSError:
+            continue
+        for path in entries:
+            try:
+                with open(path, "rb") as f:
+                    data = f.read()
+                if not whole_pickles(data):
+                    os.rename(path, f"{path}.damaged-{uuid.uuid4().hex[:8]}")
+                    logging.getLogger(__name__).info("set a damaged numba cache entry aside: %s", path)
+            except OSError:     # gone meanwhile (another process set it aside), or unreadable
+                continue
+
+
+@functools.cache
+def install_key() -> str:
+    """sha256 (hex, 16 digits) of what this installation's numba entries depend on beyond
+    sources_digest() (module docstring): the compiled sources' folder as numba sees it, their
+    modification times and sizes, the Python version, numba's target and CPU."""
+    import llvmlite.binding as llvm
+
+    root = importlib.resources.files("forksim")
+    h = hashlib.sha256(os.path.abspath(str(root)).encode() + b"\0")
+    for rel in COMPILED_SOURCES:
+        try:
+            st = os.stat(root.joinpath(rel))
+            h.update(f"{rel}:{st.st_mtime_ns}:{st.st_size}\0".encode())
+        except OSError:
+            h.update(f"{rel}:<unreadable>\0".encode())
+    for part in (sys.version, sys.implementation.cache_tag, llvm.get_process_triple(),
+                 numba.config.CPU_NAME or llvm.get_host_cpu_name(),
+                 numba.config.CPU_FEATURES or llvm.get_host_cpu_features().flatten()):
+        h.update(str(part).encode() + b"\0")
+    return h.hexdigest()[:16]
+
+
+class KernelCacheError(ForksimError):
+    """numba raised while reading an entry of forksim's cache folder `folder`: damaged in a way
+    the check before loading cannot see. cause: what numba raised ("ValueError: ...")."""
+
+    def __init__(self, folder: str, cause: str):
+        self.folder, self.cause = folder, cause
+        super().__init__(f"{folder}: numba's cache of compiled kernels is damaged ({cause}): delete that folder "
+                         f"and run again (the kernels are compiled afresh)")
+
+
+#: The module numba reads and writes its cache entries in (its frames on a traceback say so).
+_NUMBA_CACHING = "numba.core.caching"
+
+
+def cache_damage(exc: BaseException) -> KernelCacheError | None:
+    """The KernelCacheError `exc` means, if numba raised it while loading a cache entry (a frame of
+    numba's caching module on its traceback) and forksim has a cache folder; else None."""
+    tb = exc.__traceback__
+    while tb is not None and tb.tb_frame.f_globals.get("__name__") != _NUMBA_CACHING:
+        tb = tb.tb_next
+    where = cache_location()
+    if tb is None or where is None:
+        return None
+    return KernelCacheError(where, f"{type(exc).__name__}: {exc}")
 
 
 def _check_listed(fn) -> None:

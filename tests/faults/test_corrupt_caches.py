@@ -22,7 +22,7 @@ import shutil
 import pytest
 
 import forksim
-from faults_oracle import LEDGER, Expect, Job, attempt, judge, run_jobs, snapshot, write
+from faults_oracle import LEDGER, Expect, Job, attempt, env_with_path, judge, run_jobs, snapshot, write
 from forksim.cli.main import main as cli
 from forksim.sweep import cases as C
 from forksim.sweep.cache import checksum
@@ -330,3 +330,118 @@ def test_a_damaged_numba_cache_is_recompiled_quietly(numba_cache, numba_runs, na
 
     judge(CLS, f"numba cache: {name}", run, Expect(0, good="recomputed", check=same_numbers), before,
           [d / "cache"] if before is not None else [])
+
+
+# -- numba's cache: the entries of functions Python calls directly ------------------------------------
+# A hostile user's finding: the cases above only damaged entries `paper` loads indirectly (compiled
+# into a caller that loads whole), never read by numba; a damaged entry of a function Python calls
+# (damper_force when the auto damper is made, state_into in the registry's probe) raised a 68-line
+# UnpicklingError traceback on every ride until the folder was deleted by hand.
+RIDE = ["ride", "--duration-s", "2", "--terrain", "square-edges", "--no-log", "--json"]
+
+
+def _ride_env(base: pathlib.Path) -> dict[str, str]:
+    return {**env_with_path(), "NUMBA_CACHE_DIR": str(base)}
+
+
+@pytest.fixture(scope="module")
+def ride_cache(tmp_path_factory):
+    """A warm NUMBA_CACHE_DIR with this installation's ride kernels (copied from the user's cache,
+    where they are compiled at most once per install), and the ride's summary from it."""
+    import forksim.jit as jit
+
+    (warm,) = run_jobs([Job(RIDE, tmp_path_factory.mktemp("ride_warm"))])
+    assert warm.code == 0, warm.err
+    here = jit.cache_location()
+    assert here is not None, "no writable numba cache folder to copy"
+    base = tmp_path_factory.mktemp("ride_numba") / "cache"
+    mine = base / pathlib.Path(here).name
+    mine.mkdir(parents=True)
+    for sub in _numba_subdirs(pathlib.Path(here)):
+        if sub.is_dir():
+            shutil.copytree(sub, mine / sub.name)
+    for stamp in pathlib.Path(here).glob("*.ok"):      # the ride's "kernels compiled" stamps, as a user has
+        shutil.copyfile(stamp, mine / stamp.name)
+    (run,) = run_jobs([Job(RIDE, tmp_path_factory.mktemp("ride_ref"), env=_ride_env(base))])
+    assert run.code == 0, run.err
+    return {"base": base, "mine": mine, "json": json.loads(run.out)}
+
+
+def _cut(data: bytes) -> bytes:
+    return data[: len(data) // 2]
+
+
+def _same_size_garbage(data: bytes) -> bytes:
+    import random
+
+    return random.Random(8).randbytes(len(data))
+
+
+def _wrong_index(data: bytes) -> bytes:
+    """Well-formed pickles of the wrong thing (what no check of the bytes can see): numba unpacks
+    its index as (stamp, overloads)."""
+    import pickle
+
+    import numba
+
+    return pickle.dumps(numba.__version__) + pickle.dumps("not an index")
+
+
+DAMPER_FORCE_INDEX = "damper_*/model.damper_force-*.nbi"
+STATE_INTO_DATA = "damper_*/auto.state_into-*.nbc"
+STATE_INTO_INDEX = "damper_*/auto.state_into-*.nbi"
+#: (name, the entry's glob under forksim's folder, the damage, whether it is recompiled quietly)
+RIDE_FAULTS = [
+    ("damper_force's index cut in half", DAMPER_FORCE_INDEX, _cut, True),
+    ("damper_force's index same-size garbage", DAMPER_FORCE_INDEX, _same_size_garbage, True),
+    ("state_into's compiled code cut in half", STATE_INTO_DATA, _cut, True),
+    ("state_into's compiled code same-size garbage", STATE_INTO_DATA, _same_size_garbage, True),
+    ("state_into's index cut in half", STATE_INTO_INDEX, _cut, True),
+    ("damper_force's index a pickle of the wrong thing", DAMPER_FORCE_INDEX, _wrong_index, False),
+    ("state_into's index a pickle of the wrong thing", STATE_INTO_INDEX, _wrong_index, False),
+]
+
+
+@pytest.fixture(scope="module")
+def ride_runs(ride_cache, tmp_path_factory):
+    jobs, meta = [], []
+    for name, pattern, damage, _ in RIDE_FAULTS:
+        d = tmp_path_factory.mktemp("ride_numba_fault")
+        base = d / "cache"
+        shutil.copytree(ride_cache["base"], base)
+        (entry,) = (base / ride_cache["mine"].name).glob(pattern)
+        damaged = damage(entry.read_bytes())
+        entry.write_bytes(damaged)
+        jobs.append(Job(RIDE, d, env=_ride_env(base)))
+        meta.append((name, d, entry, damaged, snapshot(base)))
+    return {name: (run, d, entry, damaged, before) for run, (name, d, entry, damaged, before) in
+            zip(run_jobs(jobs), meta)}
+
+
+@pytest.mark.parametrize("name,pattern,damage,quiet", RIDE_FAULTS, ids=[f[0] for f in RIDE_FAULTS])
+def test_a_damaged_entry_a_ride_calls_directly_is_recompiled_or_named(ride_cache, ride_runs, name, pattern, damage,
+                                                                       quiet):
+    """Damaged bytes: set aside (kept beside, `.damaged-<random>`), compiled afresh, the same numbers,
+    quietly. Well-formed pickles of the wrong thing: one line naming forksim's cache folder and what
+    to do, exit 1, the damper not blamed, nothing touched."""
+    import forksim.jit as jit
+
+    run, d, entry, damaged, before = ride_runs[name]
+    folder = str(d / "cache" / ride_cache["mine"].name)
+
+    def recompiled_and_kept(r):
+        if json.loads(r.out) != ride_cache["json"]:
+            return "other numbers from a damaged cache"
+        kept = list(entry.parent.glob(f"{entry.name}.damaged-*"))
+        if len(kept) != 1 or kept[0].read_bytes() != damaged:
+            return f"the damaged entry was not kept beside it: {kept}"
+        return None if jit.whole_pickles(entry.read_bytes()) else "the entry was not written afresh"
+
+    def damper_not_blamed(r):
+        return "the damper was blamed for numba's cache" if "damper" in r.forksim_lines[0] else None
+
+    if quiet:
+        judge(CLS, f"numba cache, ride: {name}", run, Expect(0, good="recomputed", check=recompiled_and_kept))
+    else:
+        judge(CLS, f"numba cache, ride: {name}", run, Expect(1, needles=(folder, "delete"), check=damper_not_blamed),
+              before, [d / "cache"])

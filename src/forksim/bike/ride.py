@@ -44,6 +44,7 @@ from forksim.bike.metadata import ride_metadata
 from forksim.bike.setup import Ride
 from forksim.bike.telemetry import FORK_FIELDS, make_telemetry
 from forksim.errors import DamperError, ParameterError, RiderCrashed, SimulationDiverged
+from forksim.jit import install_key
 from forksim.log import format as fmt
 from forksim.log.format import END_OF_COURSE, FINISHED
 from forksim.progress import bar as progress_bar
@@ -282,12 +283,15 @@ def mujoco_warnings_logged():
         mujoco.set_mju_user_warning(previous)
 
 
-_WARM_STAMP = "ride-kernels.ok"
+#: The file that says this installation's ride kernels are in forksim's cache folder. Its name
+#: carries forksim.jit.install_key(): installs of the same forksim share the folder but not
+#: numba's entries in it (they depend on the install's path, Python, CPU), so each has its stamp.
+_WARM_STAMP = f"ride-kernels-{install_key()}.ok"
 
 
 def kernels_cached(where: str | None) -> bool:
-    """Whether forksim's numba cache folder `where` (forksim.jit.cache_location()) holds the ride's
-    step kernels: a ride there has loaded them (load_kernels stamps the folder)."""
+    """Whether forksim's numba cache folder `where` (forksim.jit.cache_location()) holds this
+    installation's ride step kernels: a ride of it there has loaded them (load_kernels stamps)."""
     import pathlib
 
     return where is not None and (pathlib.Path(where) / _WARM_STAMP).exists()

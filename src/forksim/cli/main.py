@@ -183,6 +183,13 @@ def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
     return None
 
 
+def _kernel_cache_damage(exc: Exception) -> ForksimError | None:
+    """forksim.jit.cache_damage(exc): the error a damaged numba cache entry means. forksim.jit is
+    loaded whenever compiled code ran; when it is not, the exception cannot be numba's cache's."""
+    jit = sys.modules.get("forksim.jit")
+    return jit.cache_damage(exc) if jit is not None else None
+
+
 def run_verb(verb: str, argv: list[str], *, restore_signals: bool = True) -> int:
     """Run one verb's main(argv) under the exit-status convention (module docstring); the signal
     handlers stay until its exit line is printed (a second Ctrl-C is ignored meanwhile), and
@@ -216,9 +223,12 @@ def _exit_status(verb: str, argv: list[str], handler: FirstSignalRaises | None =
             raise
         except Exception as exc:
             interrupt = _interrupt_in(exc) or (handler.raised if handler is not None else None)
-            if interrupt is None:
-                raise               # a bug: its traceback is kept
-            raise interrupt from None
+            if interrupt is not None:
+                raise interrupt from None
+            damaged = _kernel_cache_damage(exc)
+            if damaged is not None:
+                raise damaged from None     # numba's cache, not a bug: one line (a ForksimError)
+            raise               # a bug: its traceback is kept
     except ForksimError as exc:
         # a library message names its context ("ride: --start-x-m ..."): not twice when that is the verb
         print(f"forksim {verb}: error: {str(exc).removeprefix(f'{verb}: ')}", file=sys.stderr)

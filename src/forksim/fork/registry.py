@@ -30,6 +30,7 @@ from forksim.damper.rigid import RigidDamper
 from forksim.damper.protocol import Damper
 from forksim import schema
 from forksim.errors import ParameterError
+from forksim.jit import cache_damage
 
 #: Every built-in damper (a new one is added here and in _PASSIVE or _AUTO).
 DAMPER_NAMES: tuple[str, ...] = ("auto", "auto-onset", "auto-noqr", "rigid", "linear", "two-stage", "lockout",
@@ -187,6 +188,9 @@ def check_damper(damper: Any, label: str) -> Damper:
         s = float(damper.rate_sensitivity_n_s_m())
         st = np.asarray(damper.state(), dtype=np.float64)
     except Exception as e:  # a user's bug; report it as such, in one line
+        damaged = cache_damage(e)
+        if damaged is not None:     # numba could not read forksim's cache: not the damper's fault
+            raise damaged from None
         raise ParameterError(f"damper '{label}' failed its protocol probe (reset(0); force_n(); state()): "
                              f"{type(e).__name__}: {e}") from None
     if not (math.isfinite(f) and math.isfinite(s)):
