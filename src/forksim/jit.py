@@ -26,14 +26,16 @@ function is decorated, `cache_location()` reads every entry's opcodes (pickletoo
 runs none of them) and renames an entry whose bytes are not whole pickles to
 `<name>.damaged-<random>`, beside it: numba then compiles and writes that function afresh,
 quietly, and the damaged file is kept. Damage that still reaches numba (a well-formed pickle
-of the wrong thing) becomes one KernelCacheError naming the folder (`cache_damage`).
+of the wrong thing) becomes one KernelCacheError naming the folder and what to do
+(`cache_damage`, used by the CLI and the damper registry's probe).
 
 What numba's entries depend on, beyond the digest: the folder each compiled source sits in
 (numba keeps one subfolder per source folder path, so two installs of the same forksim share
 `forksim-<digest>` but not its entries), the source files' modification times and sizes
-(numba before 0.68 stamps each entry with them), the Python version and the CPU it compiles
-for. `install_key()` digests them, for code that must know whether this installation's
-entries are there (the ride's "kernels compiled" stamp, forksim.bike.ride).
+(older numba releases stamp each entry with them; 0.68.1 with a digest of the file), the
+Python version and the CPU it compiles for. `install_key()` digests them, for code that must
+know whether this installation's entries are there (the ride's "kernels compiled" stamp,
+forksim.bike.ride).
 
 Named indices. Compiled code reads packed arrays by index; `named_indices` turns a tuple of
 field names into a namedtuple of their positions, which numba folds into constants, so a
@@ -214,15 +216,19 @@ class KernelCacheError(ForksimError):
 _NUMBA_CACHING = "numba.core.caching"
 
 
-def cache_damage(exc: BaseException) -> KernelCacheError | None:
-    """The KernelCacheError `exc` means, if numba raised it while loading a cache entry (a frame of
-    numba's caching module on its traceback) and forksim has a cache folder; else None."""
+def cache_damage(exc: BaseException) -> Exception | None:
+    """What to raise instead of `exc` when numba raised it reading or writing forksim's cache (a
+    frame of numba's caching module on its traceback): an OSError as it is (the OS's answer, a
+    full disk or a folder made read-only, which names its file), anything else as the
+    KernelCacheError of forksim's cache folder. None when it is not numba's cache's doing."""
     tb = exc.__traceback__
     while tb is not None and tb.tb_frame.f_globals.get("__name__") != _NUMBA_CACHING:
         tb = tb.tb_next
     where = cache_location()
-    if tb is None or where is None:
+    if tb is None or where is None or not isinstance(exc, Exception):
         return None
+    if isinstance(exc, OSError):
+        return exc
     return KernelCacheError(where, f"{type(exc).__name__}: {exc}")
 
 

@@ -183,9 +183,10 @@ def _interrupt_in(exc: BaseException) -> KeyboardInterrupt | None:
     return None
 
 
-def _kernel_cache_damage(exc: Exception) -> ForksimError | None:
-    """forksim.jit.cache_damage(exc): the error a damaged numba cache entry means. forksim.jit is
-    loaded whenever compiled code ran; when it is not, the exception cannot be numba's cache's."""
+def _kernel_cache_damage(exc: Exception) -> Exception | None:
+    """forksim.jit.cache_damage(exc): the error a damaged numba cache entry means (an OSError never
+    gets here). forksim.jit is loaded whenever compiled code ran; when it is not, the exception
+    cannot be numba's cache's."""
     jit = sys.modules.get("forksim.jit")
     return jit.cache_damage(exc) if jit is not None else None
 

@@ -188,9 +188,9 @@ def check_damper(damper: Any, label: str) -> Damper:
         s = float(damper.rate_sensitivity_n_s_m())
         st = np.asarray(damper.state(), dtype=np.float64)
     except Exception as e:  # a user's bug; report it as such, in one line
-        damaged = cache_damage(e)
-        if damaged is not None:     # numba could not read forksim's cache: not the damper's fault
-            raise damaged from None
+        cache_fault = cache_damage(e)
+        if cache_fault is not None:     # numba could not read or write its cache: not the damper's fault
+            raise cache_fault from None
         raise ParameterError(f"damper '{label}' failed its protocol probe (reset(0); force_n(); state()): "
                              f"{type(e).__name__}: {e}") from None
     if not (math.isfinite(f) and math.isfinite(s)):
