@@ -157,9 +157,10 @@ def whole_pickles(data: bytes) -> bool:
 
 def _set_damaged_entries_aside(folder: pathlib.Path) -> None:
     """Rename every numba entry (`.nbi`, `.nbc`) under `folder` that is not whole pickles to
-    `<name>.damaged-<random>`: numba then compiles that function afresh. Measured: ~30 ms for a
-    ride's ~110 entries (4.6 MB). A file another process replaces meanwhile is at worst set aside
-    whole (a cache miss, compiled again); nothing is deleted."""
+    `<name>.damaged-<random>`: numba then compiles that function afresh. Measured: 17 ms of CPU
+    (best of 7) for the 119 entries (5.2 MB) a ride and `paper` leave. A file another process
+    replaces meanwhile is at worst set aside whole (a cache miss, compiled again); nothing is
+    deleted."""
     try:
         subfolders = [e.path for e in os.scandir(folder) if e.is_dir(follow_symlinks=False)]
     except OSError:

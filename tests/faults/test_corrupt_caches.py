@@ -1,13 +1,15 @@
 """Corrupt caches: a sweep's case cache edited by hand or damaged (a metric made a better number, a
 string, {}, null, NaN; the result or its checksum edited; the file cut, emptied, binary, a folder,
 another case's), the shipped files the cache key covers edited (models/bike/bike.xml, a terrain
-preset, a scenario), and numba's compiled-code cache under NUMBA_CACHE_DIR damaged.
+preset, a scenario), and numba's compiled-code cache under NUMBA_CACHE_DIR damaged (in entries
+`paper` loads inside their callers, and in entries a ride's Python code calls directly).
 
 The oracle: the sweep exits 0 and its tables are byte for byte the intact sweep's (a bad entry is
 never reused: it is recomputed with one warning line naming it, and rewritten valid); after an
 edit of a shipped file every case is recomputed (a stale result is never reused) and, the edit
 undone, the old entries are found again; a damaged numba cache is recompiled with no line on
-stderr and the same numbers. No other file is touched."""
+stderr and the same numbers (a well-formed pickle of the wrong thing: one line naming the cache
+folder, never the damper). No other file is touched."""
 
 from __future__ import annotations
 
