@@ -229,9 +229,15 @@ def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | 
 _MARKS: dict[pathlib.Path, set[str]] = {}
 
 
-def _mark(folder: pathlib.Path) -> None:
-    """List the names the verb declared for `folder` in its marker (with those listed already)."""
+def _mark(path: pathlib.Path) -> None:
+    """An output `path` has landed: list the names the verb declared for its folder, or for the
+    output folder its own folder is one of (a report's figures/), in that folder's marker (with
+    those listed already)."""
+    folder = path.parent
     names = _MARKS.get(folder.resolve())
+    if not names and folder.name in _MARKS.get(folder.parent.resolve(), ()):
+        folder = folder.parent              # figures/x.png: the declared `figures` of its parent
+        names = _MARKS[folder.resolve()]
     if not names:
         return
     listed = marked_names(folder)
@@ -280,7 +286,7 @@ def replacing(path: str | os.PathLike) -> Iterator[pathlib.Path]:
         os.chmod(tmp, 0o666 & ~_umask())   # as a plainly created file would be, not mkstemp's 0600
         yield pathlib.Path(tmp)
         os.replace(tmp, p)
-        _mark(p.parent)
+        _mark(p)
     except BaseException as exc:
         if tmp is not None:
             with contextlib.suppress(OSError):

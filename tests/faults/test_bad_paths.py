@@ -111,6 +111,10 @@ FOREIGN = [
     ("paper --out", ["paper", "--cycles", "0.5", "--out", "mine"], "fig9.png"),
     ("compare --out", ["compare", "--quick", "--scenario", "climb-seated", "--damper", "linear", "--no-dyno",
                        "--no-progress", "--out", "mine"], "report.md"),
+    # names that follow the spec or the scenarios: a sweep's metric plot, the report's figures folder
+    ("sweep --out, a scenario's plot", ["sweep", "s.toml", "--out", "mine", "--no-progress"], "metrics_base.png"),
+    ("compare --out, a figure", ["compare", "--quick", "--scenario", "climb-seated", "--damper", "linear",
+                                 "--no-dyno", "--no-progress", "--out", "mine"], "figures/climb-seated_hist.png"),
 ]
 
 
@@ -118,7 +122,7 @@ FOREIGN = [
 def test_an_output_folder_with_the_users_own_file_of_that_name_is_refused(work, capfd, name, argv, theirs):
     write(work / "mine" / theirs, "the user's own file, not forksim's\n")
     attempt(CLS, f"{name} into a folder with the user's {theirs}", argv, capfd, work,
-            Expect(1, ("mine", theirs, "did not write")))
+            Expect(1, ("mine", theirs.split("/")[0], "did not write")))
     assert (work / "mine" / theirs).read_text() == "the user's own file, not forksim's\n"
 
 
@@ -193,6 +197,18 @@ def test_a_full_disk_is_one_line_and_leaves_what_was_there(full_disk_runs, name,
     leftovers = [p.name for p in d.rglob("*") if p.is_file() and str(p) not in before
                  and not p.name.endswith(".partial.mcap") and "cache" not in p.parts and p.name != OUTPUT_MARKER]
     assert not leftovers, leftovers       # no temporary file left behind
+
+
+def test_a_report_folder_is_written_again_by_the_next_comparison(work, capfd):
+    # its figures folder is the report's own: the marker lists it as soon as the first figure lands
+    argv = ["compare", "--quick", "--scenario", "climb-seated", "--damper", "linear", "--no-dyno", "--no-progress",
+            "--out", "rep"]
+    attempt(CLS, "compare into a new folder", argv, capfd, work, Expect(0), extra_roots=())
+    assert "figures" in (work / "rep" / OUTPUT_MARKER).read_text().splitlines()
+    for name in ("report.html", "report.md", "results.json"):   # as a kill after the figures leaves it
+        (work / "rep" / name).unlink()
+    attempt(CLS, "compare again into the folder its figures are in", argv, capfd, work,
+            Expect(0, may_change=frozenset(str(p) for p in (work / "rep").rglob("*") if p.is_file())))
 
 
 def test_a_folder_another_verb_marked_still_keeps_the_users_file_of_this_verbs_name(work, capfd):

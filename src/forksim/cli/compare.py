@@ -85,7 +85,7 @@ def _tune(dampers: list[str], out, workers: int, client, argv: list[str], progre
 def main(argv: list[str]) -> int:
     from forksim import outputs
     from forksim.compare.dampers import DAMPERS
-    from forksim.compare.report import jsonable, write_report
+    from forksim.compare.report import REPORT_FILES, jsonable, write_report
     from forksim.compare.scenarios import scenario, scenarios
     from forksim.compare.suite import DEFAULT_SEEDS, run_suite
     from forksim.compare.verdicts import verdict_counts
@@ -135,7 +135,7 @@ def main(argv: list[str]) -> int:
         else:
             make_damper(base_damper(d))
     with dask_client(args.dask) as client:     # the extra and the scheduler, before the report folder
-        out = outputs.output_dir(args.out, files=("report.html", "report.md", "results.json"), flag="--out")
+        out = outputs.output_dir(args.out, files=REPORT_FILES, flag="--out")
         if args.tuned:
             tuned_dampers, tuned_params, tuned_records = _tune(dampers, out, workers, client, argv,
                                                                not args.no_progress)

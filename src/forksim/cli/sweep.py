@@ -43,7 +43,8 @@ def main(argv: list[str]) -> int:
     out = pathlib.Path(args.out) if args.out else outputs.child(pathlib.Path("logs") / "sweeps", spec.name,
                                                                  what=f"{args.spec}: sweep.name")
     # every check first, making nothing (a dry run stops after them): a refusal leaves no folder behind
-    outputs.output_dir(out, inputs=[args.spec], files=SWEEP_FILES, flag="--out" if args.out else None, create=False)
+    files = sweep_files(spec)
+    outputs.output_dir(out, inputs=[args.spec], files=files, flag="--out" if args.out else None, create=False)
     if args.cache:
         outputs.output_dir(args.cache, inputs=[args.spec], flag="--cache", create=False)
     if args.dry_run:
@@ -57,7 +58,7 @@ def main(argv: list[str]) -> int:
         return 0
     with dask_client(args.dask) as client:          # the extra and the scheduler, before any folder
         cases = expand(spec)                        # and every case's check: a refused one makes none
-        outputs.output_dir(out, inputs=[args.spec], files=SWEEP_FILES, flag="--out" if args.out else None)
+        outputs.output_dir(out, inputs=[args.spec], files=files, flag="--out" if args.out else None)
         if args.cache:
             outputs.output_dir(args.cache, inputs=[args.spec], flag="--cache")
         res = run_sweep(spec, out, cache_dir=args.cache, workers=args.workers, client=client,
@@ -83,6 +84,14 @@ def main(argv: list[str]) -> int:
         print(f"Pareto designs: {front}")
     print(f"results: {out}/cases.csv, {out}/designs.csv, plots in {out}")
     return 0
+
+
+def sweep_files(spec) -> tuple[str, ...]:
+    """What a sweep of `spec` writes in its output folder: its tables, summary and plots, with a
+    metric plot per scenario (forksim.sweep.plots.metric_plot_name)."""
+    from forksim.sweep.plots import metric_plot_name
+
+    return SWEEP_FILES + tuple(metric_plot_name(s.name) for s in spec.scenarios)
 
 
 def _count(n: int, noun: str) -> str:

@@ -210,6 +210,11 @@ def _sensitivity_rows(table) -> tuple[list[str], list[list[str]]]:
 SENSITIVITY_LISTED = 8
 
 
+#: What write_report writes into its folder (the figures as one folder of them: their names follow
+#: the scenarios), for the folder's check before the rides (forksim.outputs.output_dir).
+REPORT_FILES = ("report.html", "report.md", "results.json", "figures")
+
+
 def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity=None) -> dict[str, str]:
     """Write report.html, report.md (+ figures/) and results.json into out_dir; return their paths.
 

@@ -41,6 +41,11 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
 
+def metric_plot_name(scenario: str) -> str:
+    """The file name of a scenario's metric plot (metric_plots), in the sweep's folder."""
+    return f"metrics_{_safe(scenario)}.png"
+
+
 def metric_plots(out_dir: pathlib.Path, param_paths: Sequence[str], metrics: Sequence[str], cases: Sequence[Case],
                  results: dict[str, dict[str, Any]]) -> list[pathlib.Path]:
     """metrics_<scenario>.png: rows = metrics, columns = parameters; references as dashed lines."""
@@ -83,7 +88,7 @@ def metric_plots(out_dir: pathlib.Path, param_paths: Sequence[str], metrics: Seq
                     ax.legend(fontsize=6)
         fig.suptitle(f"scenario {scen}: metrics against parameters", fontsize=9)
         fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / fig.get_figheight()))   # room for the title
-        path = out_dir / f"metrics_{_safe(scen)}.png"
+        path = out_dir / metric_plot_name(scen)
         outputs.save_figure(fig, path, dpi=90)
         plt.close(fig)
         out.append(path)
