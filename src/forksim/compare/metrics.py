@@ -108,8 +108,8 @@ def _peak_fork_force(w: Window):
     return M.peak_abs(w.signals.fork_force_n)
 
 
-#: The force balance's peak may differ from the logged force's by this fraction (chosen: 3 %, the
-#: margin a fork designer's load case tolerates).
+#: The force balance's peak may differ from the metric by this fraction (chosen: 3 %, the margin a
+#: fork designer's load case tolerates), beyond the step's resolution (_audit_peak_fork_force).
 FORCE_BALANCE_TOLERANCE = 0.03
 
 
@@ -118,24 +118,30 @@ def _audit_peak_fork_force(w: Window, value: float) -> Audit | None:
     on the fork's lower leg (lowers and front wheel): the tyre's force along the slide axis less the
     leg's mass times its acceleration (from the hub's velocity), step by step
     (forksim.metrics.energy.axial_force_balance_n). Planar rides (the comparison's): the slide axis
-    is the frame's turned by the pitch. The balance measures the force over each step, so it is
-    held against the force the coupling applied over each step, made from the logged rows
-    (forksim.metrics.energy.applied_axial_force_n: a predicted damper's share is the mean of its
-    step's start and end), the audit's value. The reported peak is the rows' own (their samples at
-    each step's end): at a spike about a step wide (a locked column's hit at 1 ms) it exceeds the
-    applied force's, and the convergence table says how well either resolves it."""
+    is the frame's turned by the pitch. The balance measures the force over each step, the force
+    the coupling applied; the metric is the largest of the rows' samples at the steps' ends. Where
+    the coupling applies a damper's force as the mean of its step's start and end
+    (forksim.fork.coupling.trapezoid), a sample exceeds that step's force by half the damper's
+    change over the step, the balance's resolution: the tolerance is 3 % of the value plus that
+    (the largest beside the peak's sample; 0 for the other dampers). At a spike about a step wide
+    (a locked column's hit at 1 ms) the resolution is wide, and the convergence table says how well
+    the step resolves the peak."""
     bal = w.signals.extra.get(FORCE_BALANCE)
     applied = w.signals.extra.get(FORCE_APPLIED)
     if bal is None or applied is None or not np.any(np.isfinite(bal)):
         return None
     from forksim.metrics import measures as M
 
-    # read as the logged peak is; the undefined samples (the balance's first, a difference of the
-    # hub's velocity; the applied force's first, with no start row) hold no peak
-    logged = M.peak_abs(np.nan_to_num(np.asarray(applied, dtype=float), nan=0.0))
+    # read as the logged peak is; the balance's undefined samples (its first, a difference of the
+    # hub's velocity) hold no peak
     independent = M.peak_abs(np.nan_to_num(np.asarray(bal, dtype=float), nan=0.0))
-    return Audit("peak_fork_force_n", "force balance on the lower leg (tyre force less m a, along the axis) "
-                 "against the force the step applied", logged, independent, FORCE_BALANCE_TOLERANCE * abs(logged))
+    force = np.asarray(w.signals.fork_force_n, dtype=float)
+    i = int(np.argmax(np.abs(force)))
+    beside = np.abs(force - np.asarray(applied, dtype=float))[max(i - 1, 0):i + 2]
+    resolution = float(np.max(np.nan_to_num(beside, nan=0.0)))
+    return Audit("peak_fork_force_n", "force balance on the lower leg: tyre force less m a, along the axis "
+                 "(within 3 % plus the step's resolution)", value, independent,
+                 FORCE_BALANCE_TOLERANCE * abs(value) + resolution)
 
 
 def _peak_pressure(w: Window):
