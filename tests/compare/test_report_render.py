@@ -37,7 +37,7 @@ class _Viscous:
         return np.zeros(0)
 
 
-def _suite():
+def _suite(counts: bool = False):
     rng = np.random.default_rng(1)
     runs = []
     dampers = ["linear", "auto", "auto-onset", "auto-noqr"]
@@ -51,6 +51,8 @@ def _suite():
                 metrics = {"peak_fork_force_n": force + rng.normal(0, 20),
                            "bob_mm": 5.0 + d_i + rng.normal(0, 0.1) if scen == "climb" else None,
                            "travel_used_pct": 40.0 + rng.normal(0, 1), "airborne_s": float("nan")}
+                if counts:      # a count against none: auto bottoms out once on the edge, linear never
+                    metrics["bottom_outs"] = float(d == "auto" and scen == "edge")
                 runs.append(RunRecord(
                     scen, d, seed, metrics, wall_s=1.0, sim_s=5.0,
                     events=[{"label": "square edge", "t_s": t, "travel_m": travel, "force_n": 800 * vel,
@@ -121,6 +123,15 @@ def test_a_matrix_cell_reads_the_same_in_markdown_and_html(rendered):
     cells = [c.strip() for line in md.splitlines() if line.startswith("| ") for c in line.split("|")]
     assert all(t in cells for t in shown)
     assert not re.search(r"(\+\+|--)\d|[+-]0\.0 %", md), "a doubled sign or a signed zero"
+
+
+def test_a_count_against_none_is_signed_as_the_legend_says(tmp_path):
+    # auto's one bottom-out against linear's none has no relative effect: the cell shows the count's
+    # difference, signed "+ better, - worse" as the legend above it says (it read "+1 (lose)")
+    paths = write_report(_suite(counts=True), tmp_path)
+    md = open(paths["markdown"], encoding="utf-8").read()
+    panel = md[md.index("**auto vs linear**"):md.index("**auto vs auto-noqr**")]
+    assert "-1 (lose)" in panel and "+1 (lose)" not in panel
 
 
 def test_json_is_strict_and_holds_the_statistics(rendered):

@@ -137,3 +137,10 @@ def test_a_comparison_of_shipped_tuned_sets_end_to_end(tmp_path, capsys):
     # the tuned set rode with its own parameters, not the as-shipped ones
     by = {r["damper"]: r["metrics"] for r in data["runs"]}
     assert by["auto-tuned"]["peak_fork_force_n"] != by["auto"]["peak_fork_force_n"]
+
+
+def test_the_qr_ablation_is_auto_s_alone():
+    # auto-noqr is the `auto` valve set with its QR valves shut: against auto-onset (refitted valves)
+    # the difference is the calibration's as well, so no sentence credits auto-onset's QR valves
+    assert D.ablation("auto") == "auto-noqr"
+    assert D.ablation("auto-onset") is None

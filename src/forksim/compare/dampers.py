@@ -4,7 +4,8 @@ Names are forksim.fork.registry's. The subjects are the auto-tuning fork in the 
 readings of the paper's "0.05 s delay" (docs/damper.md): `auto` (calibrated to the lag of
 the displacement peak) and `auto-onset` (to the piston starting to move at 0.05 s). Each
 subject is judged against every other damper except the other subject; `auto-noqr` (the
-QR valves held shut) is the ablation that shows what the QR valves buy.
+QR valves held shut) is the ablation that shows what `auto`'s QR valves buy (auto-onset's
+valve set differs, so against it the difference is not the QR valves' alone).
 
 Tuned sets (`forksim compare --tuned`, forksim.sweep.tuning) ride as `<damper>-tuned`
 (`linear-tuned`, `auto-tuned`, ...): the same damper with the parameters its tuning found.
@@ -22,7 +23,7 @@ DAMPERS: tuple[str, ...] = ("rigid", "linear", "two-stage", "lockout", "electron
 #: Dampers without a force-velocity curve, left out of the dyno (a rigid fork is a lock, not a damper).
 NO_DYNO: tuple[str, ...] = ("rigid",)
 SUBJECTS: tuple[str, ...] = ("auto", "auto-onset")
-#: The ablation of each subject's QR valves.
+#: The ablation of `auto`'s QR valves: `auto` with them held shut (the same valve set otherwise).
 ABLATION = "auto-noqr"
 #: Dampers without sensors, valves or self-tuning: the conventional forks.
 PASSIVE: tuple[str, ...] = ("rigid", "linear", "two-stage", "lockout")
@@ -71,8 +72,10 @@ def opponents(subject: str, dampers) -> list[str]:
 
 
 def ablation(subject: str) -> str | None:
-    """The subject's QR ablation (as shipped only: `auto-noqr` rides the as-shipped valves)."""
-    return None if is_tuned(subject) else ABLATION
+    """The subject's QR ablation: `auto-noqr` for `auto` alone. It rides `auto`'s valve set as
+    shipped with the QR valves shut, so against `auto-onset` (another valve set) or a tuned set it
+    would credit the QR valves with what the calibration changes."""
+    return ABLATION if subject == "auto" else None
 
 
 def electronic(subject: str) -> str:

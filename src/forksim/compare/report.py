@@ -145,15 +145,17 @@ def _matrix(suite: SuiteResult, subject: str, opponent: str) -> tuple[str, str]:
                 h.append('<td class="na"></td>')
                 row.append("")
                 continue
-            # the relative difference; against a zero (a count of none) the difference itself
+            # the relative difference; against a zero (a count of none) the difference itself, signed
+            # as the legend says (+ better): a lower-is-better count's rise reads -1
+            better_sign = -1.0 if metric(k).better == "lower" else 1.0
             text = (effect_text(v["effect"], digits=0, sep="") if math.isfinite(v["effect"])
-                    else f"{v['difference']['mean']:+.3g} {metric(k).unit}".strip())
+                    else f"{better_sign * v['difference']['mean']:+.3g} {metric(k).unit}".strip())
             one = " one" if v["single_seed"] else ""
             if v["verdict"] in ("win", "lose"):
                 h.append(f'<td class="{v["verdict"]}{one}" style="background:{effect_colour(v["effect"])}">'
                          f'{html.escape(text)}</td>')
-                # the HTML cell's text; an effect's sign says better or worse, a raw difference's does
-                # not (its metric may be better lower), so that one names the verdict, as the colour does
+                # the HTML cell's text; a raw difference (against none) names the verdict as well, as
+                # the colour does: its number is a count or a unit, not the percentage the rest show
                 row.append(text if math.isfinite(v["effect"]) else f"{text} ({v['verdict']})")
             else:
                 h.append(f'<td class="tie{one}" style="background:#fff"></td>')
