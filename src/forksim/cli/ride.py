@@ -109,6 +109,7 @@ def _format(summary: dict, log_path: str | None) -> str:
         f"  on course       {'yes' if s['on_course'] else 'NO'} (max |offset| {s['max_abs_lateral_offset_m']:.2f} m)",
         f"  travel used     {s['max_travel_mm']:8.1f} mm ({100 * s['travel_used_fraction']:.0f} % of travel)",
         f"  bottom-outs     {s['bottom_outs']:8d} (times the bumper engaged)",
+        f"  top-outs        {s['top_outs']:8d} (times the fork reached full extension)",
         f"  peak fork force {s['peak_fork_force_n']:8.0f} N (axial: spring, damper, friction, bumper, stop)",
     ]
     if "rim_strikes" in s:

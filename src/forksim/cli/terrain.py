@@ -68,7 +68,9 @@ def main(argv: list[str]) -> int:
         print("roughness: none")
     for f in s["features"]:
         span = f"{f['x_start_m']:g}-{f['x_end_m']:g} m" if f["x_end_m"] > f["x_start_m"] else f"{f['x_start_m']:g} m"
-        print(f"  {f['kind']:<12} at {span:<14} height {f['height_m']:.3f} m")
+        # Feature.height_m: a rock garden's is its peak-to-valley, a climb's the elevation it gains
+        what = {"rock_garden": "peak-to-valley", "climb": "elevation gained", "descent": "elevation lost"}
+        print(f"  {f['kind']:<12} at {span:<14} {what.get(f['kind'], 'height')} {f['height_m']:.3f} m")
     if args.plot:
         print(f"plot: {s['plot']}")
     return 0

@@ -44,7 +44,7 @@ def _pedal_sag_shift(w: Window):
 def register_metrics() -> None:
     """Add these metrics to the registry (forksim.compare.metrics calls it once, in its order)."""
     register(Metric("locked_pct", "time locked out (fork did not move)", "%", None, _locked), after="airborne_s")
-    register(Metric("pedal_travel_mm", "ride height while pedalling (mean travel)", "mm", None, _pedal_travel),
+    register(Metric("pedal_travel_mm", "travel in use while pedalling (mean; more sits lower)", "mm", None, _pedal_travel),
              after="bob_mm")
-    register(Metric("pedal_sag_shift_mm", "ride height while pedalling minus static sag", "mm", None,
+    register(Metric("pedal_sag_shift_mm", "travel in use while pedalling less static sag (- sits higher)", "mm", None,
                     _pedal_sag_shift), after="pedal_travel_mm")

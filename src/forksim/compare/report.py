@@ -411,8 +411,10 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
                + (f"; failing: {', '.join(sorted({f['metric'] for f in conv['failures']}))}." if conv["failures"]
                   else "."))
     else:
-        para("No convergence table beside this report: python benchmarks/bench_convergence.py --out "
-             f"{out} rides the edge and drop scenarios at 1, 0.5 and 0.25 ms and writes it here.")
+        para("No convergence table beside this report. The release's own is docs/convergence.md in forksim's "
+             "repository (its summary: docs/compare.md, \"Convergence with the step\"); in a checkout, "
+             f"python benchmarks/bench_convergence.py --out {out} rides the edge and drop scenarios at 1, 0.5 and "
+             "0.25 ms and writes it here (the benchmarks are not part of the installed package).")
 
     section("Method check: the Wk weighting")
     para("Accelerations are weighted with Wk (ISO 2631-1:1997 Annex A) by FFT with the exact analogue "

@@ -144,7 +144,7 @@ def scenario_paragraph(rows: Sequence[dict[str, Any]], scenario: str, subject: s
     beaten = f"every passive fork ({', '.join(passive)})" if len(passive) > 1 else (passive[0] if passive else
                                                                                   "the passive forks (none rode)")
     text = (f"{subject} beats {beaten} on {'; '.join(wins) or 'no metric'}, "
-            f"and loses to {'one' if len(passive) > 1 else 'it'} on {'; '.join(losses) or 'no metric'}.")
+            f"and loses to {'some of them' if len(passive) > 1 else 'it'} on {'; '.join(losses) or 'no metric'}.")
     if any(r["opponent"] == electronic for r in mine):
         text += (f" Against the electronic lockout it wins on {', '.join(el_good) or 'no metric'}"
                  f" and loses on {', '.join(el_bad) or 'no metric'}.")
