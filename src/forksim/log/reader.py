@@ -106,9 +106,9 @@ def check_mcap_file(path: pathlib.Path) -> None:
             if size < 8 or head != MAGIC:
                 raise LogError(f"{path}: not an MCAP file (no MCAP magic at its start)")
             # footer record (opcode 0x02, length 20) + magic = 37 bytes at the end
-            if size < 8 + 37:
-                raise LogError(f"{path}: truncated MCAP ({size} bytes, no footer); "
-                               f"salvage it with `forksim recover {path} -o FIXED.mcap`")
+            if size < 8 + 37:       # too short to hold a header and one record: nothing to salvage
+                raise LogError(f"{path}: truncated MCAP ({size} bytes, no footer), too short to hold any "
+                               f"of a ride")
             f.seek(size - 37)
             tail = f.read(37)
     except OSError as exc:      # the OS's own error (EIO from /proc/self/mem) names no file
@@ -116,7 +116,7 @@ def check_mcap_file(path: pathlib.Path) -> None:
     opcode, length = struct.unpack_from("<BQ", tail, 0)
     if tail[-8:] != MAGIC or opcode != 0x02 or length != 20:
         raise LogError(f"{path}: truncated MCAP (no footer: its writer did not finish); "
-                       f"salvage it with `forksim recover {path} -o FIXED.mcap`")
+                       f"`forksim recover {path} -o FIXED.mcap` salvages what it holds, if any survives")
 
 
 def _crc32_of(f, start: int, stop: int) -> int:
