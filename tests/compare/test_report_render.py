@@ -53,6 +53,8 @@ def _suite(counts: bool = False):
                            "travel_used_pct": 40.0 + rng.normal(0, 1), "airborne_s": float("nan")}
                 if counts:      # a count against none: auto bottoms out once on the edge, linear never
                     metrics["bottom_outs"] = float(d == "auto" and scen == "edge")
+                    if d == "linear" and scen == "climb":     # a bob within the mm floor of none
+                        metrics["bob_mm"] = 0.02
                 runs.append(RunRecord(
                     scen, d, seed, metrics, wall_s=1.0, sim_s=5.0,
                     events=[{"label": "square edge", "t_s": t, "travel_m": travel, "force_n": 800 * vel,
@@ -132,6 +134,10 @@ def test_a_count_against_none_is_signed_as_the_legend_says(tmp_path):
     md = open(paths["markdown"], encoding="utf-8").read()
     panel = md[md.index("**auto vs linear**"):md.index("**auto vs auto-noqr**")]
     assert "-1 (lose)" in panel and "+1 (lose)" not in panel
+    # and against a value within the unit's floor of zero (linear's 0.02 mm of bob, auto's ~6 mm):
+    # the difference in mm, not a percentage of next to nothing (-29900 %)
+    row = next(line for line in panel.splitlines() if line.startswith("| climb |"))
+    assert re.search(r"\| -5\.\d+ mm \(lose\) \|", row), row
 
 
 def test_json_is_strict_and_holds_the_statistics(rendered):

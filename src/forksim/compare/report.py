@@ -32,7 +32,7 @@ from forksim.compare import figures as F
 from forksim.compare.metrics import all_metrics, metric
 from forksim.compare.stats import Stat
 from forksim.compare.suite import SuiteResult
-from forksim.compare.convergence import read_summary as read_convergence
+from forksim.compare.convergence import ABS_FLOOR, read_summary as read_convergence
 from forksim.metrics.event_windows import EVENT_WINDOW_MAX_S
 from forksim.metrics.events import LOCKED_BAND_M, LOCKED_MIN_S
 from forksim.metrics.filters import PEAK_ACCEL_CFC
@@ -145,10 +145,13 @@ def _matrix(suite: SuiteResult, subject: str, opponent: str) -> tuple[str, str]:
                 h.append('<td class="na"></td>')
                 row.append("")
                 continue
-            # the relative difference; against a zero (a count of none) the difference itself, signed
-            # as the legend says (+ better): a lower-is-better count's rise reads -1
+            # the relative difference; against a zero (a count of none), or a value within the unit's
+            # floor of it (a rigid fork's 0.02 mm of bob: a percentage of that means nothing), the
+            # difference itself, signed as the legend says (+ better): a count's rise reads -1
             better_sign = -1.0 if metric(k).better == "lower" else 1.0
-            text = (effect_text(v["effect"], digits=0, sep="") if math.isfinite(v["effect"])
+            relative = (math.isfinite(v["effect"])
+                        and abs(v["difference"]["opponent_mean"]) > ABS_FLOOR.get(metric(k).unit, 0.0))
+            text = (effect_text(v["effect"], digits=0, sep="") if relative
                     else f"{better_sign * v['difference']['mean']:+.3g} {metric(k).unit}".strip())
             one = " one" if v["single_seed"] else ""
             if v["verdict"] in ("win", "lose"):
@@ -156,7 +159,7 @@ def _matrix(suite: SuiteResult, subject: str, opponent: str) -> tuple[str, str]:
                          f'{html.escape(text)}</td>')
                 # the HTML cell's text; a raw difference (against none) names the verdict as well, as
                 # the colour does: its number is a count or a unit, not the percentage the rest show
-                row.append(text if math.isfinite(v["effect"]) else f"{text} ({v['verdict']})")
+                row.append(text if relative else f"{text} ({v['verdict']})")
             else:
                 h.append(f'<td class="tie{one}" style="background:#fff"></td>')
                 row.append("")
