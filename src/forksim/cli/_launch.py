@@ -24,6 +24,9 @@ def entry() -> None:
         if signal.getsignal(s) is not signal.SIG_IGN:
             signal.signal(s, handler)
     try:
+        from forksim.cli._environment import matplotlib_config
+
+        matplotlib_config()
         from forksim.cli.main import entry as command
     except KeyboardInterrupt as exc:       # Interrupted too: it is one
         for s in SIGNALS:
