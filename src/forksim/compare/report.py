@@ -32,7 +32,7 @@ from forksim.compare import figures as F
 from forksim.compare.metrics import all_metrics, metric
 from forksim.compare.stats import Stat
 from forksim.compare.suite import SuiteResult
-from forksim.compare.convergence import read_summary as read_convergence
+from forksim.compare.convergence import ABS_FLOOR, read_summary as read_convergence
 from forksim.metrics.event_windows import EVENT_WINDOW_MAX_S
 from forksim.metrics.events import LOCKED_BAND_M, LOCKED_MIN_S
 from forksim.metrics.filters import PEAK_ACCEL_CFC
@@ -145,16 +145,21 @@ def _matrix(suite: SuiteResult, subject: str, opponent: str) -> tuple[str, str]:
                 h.append('<td class="na"></td>')
                 row.append("")
                 continue
-            # the relative difference; against a zero (a count of none) the difference itself
-            text = (effect_text(v["effect"], digits=0, sep="") if math.isfinite(v["effect"])
-                    else f"{v['difference']['mean']:+.3g} {metric(k).unit}".strip())
+            # the relative difference; against a zero (a count of none), or a value within the unit's
+            # floor of it (a rigid fork's 0.02 mm of bob: a percentage of that means nothing), the
+            # difference itself, signed as the legend says (+ better): a count's rise reads -1
+            better_sign = -1.0 if metric(k).better == "lower" else 1.0
+            relative = (math.isfinite(v["effect"])
+                        and abs(v["difference"]["opponent_mean"]) > ABS_FLOOR.get(metric(k).unit, 0.0))
+            text = (effect_text(v["effect"], digits=0, sep="") if relative
+                    else f"{better_sign * v['difference']['mean']:+.3g} {metric(k).unit}".strip())
             one = " one" if v["single_seed"] else ""
             if v["verdict"] in ("win", "lose"):
                 h.append(f'<td class="{v["verdict"]}{one}" style="background:{effect_colour(v["effect"])}">'
                          f'{html.escape(text)}</td>')
-                # the HTML cell's text; an effect's sign says better or worse, a raw difference's does
-                # not (its metric may be better lower), so that one names the verdict, as the colour does
-                row.append(text if math.isfinite(v["effect"]) else f"{text} ({v['verdict']})")
+                # the HTML cell's text; a raw difference (against none) names the verdict as well, as
+                # the colour does: its number is a count or a unit, not the percentage the rest show
+                row.append(text if relative else f"{text} ({v['verdict']})")
             else:
                 h.append(f'<td class="tie{one}" style="background:#fff"></td>')
                 row.append("")
@@ -208,6 +213,11 @@ def _sensitivity_rows(table) -> tuple[list[str], list[list[str]]]:
 
 #: Changed verdicts listed per row of the sensitivity table (chosen: a table row stays readable).
 SENSITIVITY_LISTED = 8
+
+
+#: What write_report writes into its folder (the figures as one folder of them: their names follow
+#: the scenarios), for the folder's check before the rides (forksim.outputs.output_dir).
+REPORT_FILES = ("report.html", "report.md", "results.json", "figures")
 
 
 def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity=None) -> dict[str, str]:
@@ -404,8 +414,10 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
                + (f"; failing: {', '.join(sorted({f['metric'] for f in conv['failures']}))}." if conv["failures"]
                   else "."))
     else:
-        para("No convergence table beside this report: python benchmarks/bench_convergence.py --out "
-             f"{out} rides the edge and drop scenarios at 1, 0.5 and 0.25 ms and writes it here.")
+        para("No convergence table beside this report. The release's own is docs/convergence.md in forksim's "
+             "repository (its summary: docs/compare.md, \"Convergence with the step\"); in a checkout, "
+             f"python benchmarks/bench_convergence.py --out {out} rides the edge and drop scenarios at 1, 0.5 and "
+             "0.25 ms and writes it here (the benchmarks are not part of the installed package).")
 
     section("Method check: the Wk weighting")
     para("Accelerations are weighted with Wk (ISO 2631-1:1997 Annex A) by FFT with the exact analogue "
