@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import sys
 import textwrap
+import time
 
 import pytest
 
@@ -202,3 +203,42 @@ def test_importing_the_damper_leaves_mujoco_out():
     code = "import sys, forksim.damper, forksim.damper.auto, forksim.jit; print('mujoco' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"
+
+
+HELPER_PARENT = textwrap.dedent("""
+    import time
+    from forksim.bike import ride
+    helper = ride.start_fork_compile()
+    print(helper.pid if helper is not None else -1, flush=True)
+    time.sleep(600)
+""")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split(") ", 1)[1][0] != "Z"      # a zombie has exited
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_a_first_ride_killed_outright_takes_its_compile_helper_with_it(tmp_path):
+    """A hostile user's finding: `kill -9` of a first ride left its compile helper (start_fork_compile)
+    compiling on for ~20 s, re-parented to init."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "nb"), XDG_CACHE_HOME=str(tmp_path / "xdg"))
+    parent = subprocess.Popen([sys.executable, "-c", HELPER_PARENT], env=env, stdout=subprocess.PIPE, text=True)
+    try:
+        pid = int(parent.stdout.readline())
+        assert pid > 0                                         # an empty cache: the helper started
+        time.sleep(1.0)                                        # into its imports or its compile
+        assert _alive(pid)
+        parent.kill()
+        parent.wait()
+        deadline = time.monotonic() + 10.0
+        while _alive(pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _alive(pid), "the helper outlived the ride killed with SIGKILL"
+    finally:
+        if parent.poll() is None:
+            parent.kill()

@@ -307,6 +307,23 @@ def kernels_note(where: str | None) -> str:
     return "loading compiled kernels"
 
 
+#: The compile helper's program (start_fork_compile). It asks the kernel for SIGTERM when the ride
+#: that started it dies (Linux's PR_SET_PDEATHSIG, 1; elsewhere it has none), and leaves at once
+#: if that ride is gone already: a ride killed with SIGKILL (nothing can clean up after it) left
+#: the helper compiling on for ~20 s. Its cache writes are whole or absent (forksim.jit).
+_HELPER_CODE = """\
+import ctypes, os, signal, sys
+try:
+    ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)
+except (AttributeError, OSError):
+    pass
+if os.getppid() != {parent}:
+    sys.exit(0)
+from forksim.fork.coupling import compile_fast_mode
+compile_fast_mode()
+"""
+
+
 def start_fork_compile():
     """On a fresh install (forksim's numba cache exists but holds no ride kernels yet), start a
     second process compiling the fork's compiled mode (forksim.fork.coupling.compile_fast_mode:
@@ -324,9 +341,9 @@ def start_fork_compile():
     if where is None or kernels_cached(where):
         return None
     try:
-        return subprocess.Popen([sys.executable, "-c", "from forksim.fork.coupling import compile_fast_mode; "
-                                 "compile_fast_mode()"], stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL, env=dict(os.environ))
+        return subprocess.Popen([sys.executable, "-c", _HELPER_CODE.format(parent=os.getpid())],
+                                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                                env=dict(os.environ))
     except OSError:
         return None   # then this process compiles everything itself
 
