@@ -122,3 +122,19 @@ def test_on_other_seeds_the_auto_forks_landing_force_is_the_force_balance(damper
     assert _applied_peak(w) == pytest.approx(audit.independent, rel=0.01), (damper, seed)
     # and the landing's peak, as reported, within the issue's 3 % of the balance's
     assert values["peak_fork_force_n"] == pytest.approx(audit.independent, rel=FORCE_BALANCE_TOLERANCE), (damper, seed)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("damper", ["linear", "auto"])
+def test_an_events_peak_fork_force_is_audited_over_its_windows(damper):
+    # a tester's finding: on the edges and drops the judged fork-force peaks are the events' own
+    # (the whole ride's is not judged there), and they had no audit
+    w = _window("edge-10cm-6ms", damper)
+    values, audits = ride_metrics(w)
+    event = {a.metric: a for a in audits if a.metric.endswith("_fork_force_n") and a.metric != "peak_fork_force_n"}
+    assert {"up_edge_fork_force_n", "down_step_fork_force_n"} <= set(event), sorted(event)
+    for key, a in event.items():
+        assert a.value == values[key] and a.ok, a           # the metric itself, against the balance
+    # the whole ride's peak is the up-edge's: both audits read the same balance peak there
+    whole = next(a for a in audits if a.metric == "peak_fork_force_n")
+    assert event["up_edge_fork_force_n"].independent == pytest.approx(whole.independent)

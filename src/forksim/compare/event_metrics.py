@@ -35,7 +35,8 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from forksim.compare.registry import Metric, Window, register
+from forksim.compare.force_audit import force_audit
+from forksim.compare.registry import Audit, Metric, Window, register
 from forksim.compare.signals import REAR_FN, REAR_X, Signals
 from forksim.metrics import event_windows as E
 from forksim.metrics.filters import filtered_accel
@@ -124,6 +125,18 @@ def _event_metric(key: str) -> Callable[[Window], float | None]:
     return compute
 
 
+def _event_force_audit(kind: str, key: str) -> Callable[[Window, float], Audit | None]:
+    """An event kind's peak fork force against the force balance over that kind's windows
+    (forksim.compare.force_audit), as the whole window's peak is audited."""
+    def audit(w: Window, value: float):
+        s = w.signals
+        masks = [ew.mask(s.t_s) for ew in windows(s) if ew.kind == kind]
+        if not masks:
+            return None
+        return force_audit(key, s, value, np.logical_or.reduce(masks))
+    return audit
+
+
 def ride_peak_accel(s: Signals) -> float | None:
     """Peak handlebar acceleration over the whole window (CFC 60, gravity removed), for rides whose
     course has no terrain events; None where events own the peaks (the event metrics report them,
@@ -140,6 +153,7 @@ def register_metrics() -> None:
     for kind in E.EVENT_KINDS:
         for q, label, unit, better in QUANTITIES:
             key = metric_key(kind, q)
-            register(Metric(key, f"{kind}: {label}", unit, better, _event_metric(key)), after=after)
+            audit = _event_force_audit(kind, key) if q == "fork_force_n" else None
+            register(Metric(key, f"{kind}: {label}", unit, better, _event_metric(key), audit=audit), after=after)
             after = key
 

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from forksim.compare.energy_signals import FORCE_APPLIED, FORCE_BALANCE
+from forksim.compare.force_audit import FORCE_BALANCE_TOLERANCE, force_audit  # noqa: F401 (the tolerance: its API)
 from forksim.compare.registry import (Audit, Metric, Window, register, registered,  # noqa: F401 (the API)
                                       registered_keys)
 from forksim.errors import ParameterError
@@ -108,40 +108,10 @@ def _peak_fork_force(w: Window):
     return M.peak_abs(w.signals.fork_force_n)
 
 
-#: The force balance's peak may differ from the metric by this fraction (chosen: 3 %, the margin a
-#: fork designer's load case tolerates), beyond the step's resolution (_audit_peak_fork_force).
-FORCE_BALANCE_TOLERANCE = 0.03
-
-
 def _audit_peak_fork_force(w: Window, value: float) -> Audit | None:
-    """The peak axial force (spring + damper + friction + bumper + hard stop) against a force balance
-    on the fork's lower leg (lowers and front wheel): the tyre's force along the slide axis less the
-    leg's mass times its acceleration (from the hub's velocity), step by step
-    (forksim.metrics.energy.axial_force_balance_n). Planar rides (the comparison's): the slide axis
-    is the frame's turned by the pitch. The balance measures the force over each step, the force
-    the coupling applied; the metric is the largest of the rows' samples at the steps' ends. Where
-    the coupling applies a damper's force as the mean of its step's start and end
-    (forksim.fork.coupling.trapezoid), a sample exceeds that step's force by half the damper's
-    change over the step, the balance's resolution: the tolerance is 3 % of the value plus that
-    (the largest beside the peak's sample; 0 for the other dampers). At a spike about a step wide
-    (a locked column's hit at 1 ms) the resolution is wide, and the convergence table says how well
-    the step resolves the peak."""
-    bal = w.signals.extra.get(FORCE_BALANCE)
-    applied = w.signals.extra.get(FORCE_APPLIED)
-    if bal is None or applied is None or not np.any(np.isfinite(bal)):
-        return None
-    from forksim.metrics import measures as M
-
-    # read as the logged peak is; the balance's undefined samples (its first, a difference of the
-    # hub's velocity) hold no peak
-    independent = M.peak_abs(np.nan_to_num(np.asarray(bal, dtype=float), nan=0.0))
-    force = np.asarray(w.signals.fork_force_n, dtype=float)
-    i = int(np.argmax(np.abs(force)))
-    beside = np.abs(force - np.asarray(applied, dtype=float))[max(i - 1, 0):i + 2]
-    resolution = float(np.max(np.nan_to_num(beside, nan=0.0)))
-    return Audit("peak_fork_force_n", "force balance on the lower leg: tyre force less m a, along the axis "
-                 "(within 3 % plus the step's resolution)", value, independent,
-                 FORCE_BALANCE_TOLERANCE * abs(value) + resolution)
+    """The whole window's peak axial force against the force balance on the lower leg
+    (forksim.compare.force_audit)."""
+    return force_audit("peak_fork_force_n", w.signals, value)
 
 
 def _peak_pressure(w: Window):
