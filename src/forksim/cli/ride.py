@@ -183,12 +183,9 @@ def main(argv: list[str]) -> int:
 
     try:
         result = run_ride(config, log_path=log_path, progress=not args.no_progress)
-    except ParameterError as exc:
-        if exc.key == "start_x_m":      # the flag's value is out of the course's range: usage
-            raise UsageError(exc.problem, "--start-x-m") from None
-        _report_partial(log_path, exc, args.json)
-        raise
     except (ForksimError, KeyboardInterrupt) as exc:
+        if isinstance(exc, ParameterError) and exc.key == "start_x_m":   # the flag's value is out of the
+            raise UsageError(exc.problem, "--start-x-m") from None       # course's range: usage
         _report_partial(log_path, exc, args.json)
         raise
     summary = result.summary  # with how the ride ended (finished, or end-of-course)

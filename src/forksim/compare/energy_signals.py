@@ -39,15 +39,15 @@ def energy_channels(tel: dict, config, k: slice, f: slice, model, metadata=None)
     out = {name: np.asarray(en[name][k], dtype=float) for name in kn.ENERGY_FIELDS}
     out[FRICTION] = np.asarray(fork["friction_force_n"][f], dtype=float)
     out[SPRING_ENERGY] = np.asarray(fork["spring_energy_j"][f], dtype=float)
-    out[DAMPER_STORED] = _damper_stored(tel, config, f, metadata)
+    from forksim.fork.coupling import predicts, trapezoid_rows
+
+    damper = _damper(config, metadata)      # once: the store and the applied force both read it
+    out[DAMPER_STORED] = _damper_stored(tel, f, damper)
     axis, lower_mass = _fork_geometry(model)
     balance = E.axial_force_balance_n(tire["front_force_x_n"], tire["front_force_z_n"], bike["front_hub_vx_m_s"],
                                       bike["front_hub_vz_m_s"], bike["pitch_rad"], axis[0], axis[1], lower_mass,
                                       config.dt_s, G_M_S2)
     out[FORCE_BALANCE] = balance[f]     # step n's balance with fork row n: the step that ends at its instant
-    from forksim.fork.coupling import predicts, trapezoid_rows
-
-    damper = _damper(config, metadata)
     trapezoid = trapezoid_rows(damper, fork["rate_m_s"]) if predicts(damper) else None
     out[FORCE_APPLIED] = E.applied_axial_force_n(fork["force_n"], fork["damper_force_n"], trapezoid)[f]
     return out
@@ -64,7 +64,7 @@ def _damper(config, metadata=None):
     return make_damper(config.fork, table)
 
 
-def _damper_stored(tel: dict, config, f: slice, metadata=None) -> np.ndarray:
+def _damper_stored(tel: dict, f: slice, damper) -> np.ndarray:
     """The damper's store at each fork row: the auto-tuning damper's from its state, a damper that
     logs `stored_energy_j` (the lockouts' oil column, the rigid fork's lock) that, else none."""
     dmp, fork = tel["/damper"], tel["/fork"]
@@ -72,8 +72,7 @@ def _damper_stored(tel: dict, config, f: slice, metadata=None) -> np.ndarray:
     if "stored_energy_j" in dmp:
         return np.asarray(dmp["stored_energy_j"][f], dtype=float)
     if all(name in dmp for name in ("p_b_pa", "p_l_pa", "p_u_pa", "p_t_pa", "x_s_m", "v_s_m_s")):
-        params = _damper(config, metadata).params
-        return E.auto_damper_stored_j(params, fork["travel_m"][f], dmp["p_b_pa"][f], dmp["p_l_pa"][f],
+        return E.auto_damper_stored_j(damper.params, fork["travel_m"][f], dmp["p_b_pa"][f], dmp["p_l_pa"][f],
                                       dmp["p_u_pa"][f], dmp["p_t_pa"][f], dmp["x_s_m"][f], dmp["v_s_m_s"][f])
     return np.zeros(n)
 
