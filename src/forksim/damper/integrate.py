@@ -4,7 +4,8 @@
 coordinates (the oil rows in the oil potential, see model.oil_potential) with the
 analytic Jacobian (`jacobian_analytic`; a grouped finite-difference one is kept as
 `_jacobian` for checking), simplified Newton (the matrix is reused while it converges
-fast), a predictor (the states extrapolated from the last steps), a backtracking line
+fast; an update within the tolerance is taken without the residual after it, which only the
+line search reads: 6.3 -> 4.9 residuals a ride step, the same trajectory bit for bit), a predictor (the states extrapolated from the last steps), a backtracking line
 search, and step halving when Newton still fails. Convergence is measured in the states'
 natural scales (`model.STATE_SCALE`). It runs in one of two modes:
 
@@ -537,6 +538,20 @@ def _be_solve(ws, dt, prescribed, f_m, x_end, v_end, tau_end, P, tab):
         step = _scaled_norm(ws, _W_DZ)
         if not math.isfinite(step):
             return -1
+        if step < NEWTON_TOL:
+            # the update is within the tolerance, so the iterate plus it is the solution (the
+            # loop's own test below, at lam = 1), taken without the residual there: only the
+            # line search would read it
+            for i in range(n):
+                ws[_W_ZT + i] = ws[_W_ZS + i] + ws[_W_DZ + i]
+            from_solver_at(ws, _W_ZT, P, ws, _W_YT)
+            if volumes_ok_at(ws[_W_YT + IX_M], ws[_W_YT + IX_S], P):
+                if prescribed:
+                    _sensitivity(ws, tau_end, dense)
+                for i in range(n):
+                    ws[_W_ZS + i] = ws[_W_ZT + i]
+                    ws[_W_Z + i] = ws[_W_YT + i]
+                return it + 1
         # backtracking line search on the scaled residual (contacts and valve
         # switching make the residual only piecewise smooth)
         lam = 1.0
