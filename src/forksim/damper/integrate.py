@@ -5,7 +5,7 @@ coordinates (the oil rows in the oil potential, see model.oil_potential) with th
 analytic Jacobian (`jacobian_analytic`; a grouped finite-difference one is kept as
 `_jacobian` for checking), simplified Newton (the matrix is reused while it converges
 fast; an update within the tolerance is taken without the residual after it, which only the
-line search reads: 6.3 -> 4.9 residuals a ride step, the same trajectory bit for bit), a predictor (the states extrapolated from the last steps), a backtracking line
+line search reads: 6.3 -> 4.9 residuals a ride step, the same trajectory bit for bit on the benchmark ride), a predictor (the states extrapolated from the last steps), a backtracking line
 search, and step halving when Newton still fails. Convergence is measured in the states'
 natural scales (`model.STATE_SCALE`). It runs in one of two modes:
 
