@@ -21,6 +21,13 @@ copy of the loop that writes each twice (idempotent: the same trajectory) and ta
     fork step + damper  = unlogged ride - (replayed bare loop - its writes)   (target <= 2.5 us a step)
     logging             = logged ride - unlogged ride                          (target <= 3 us a step)
 
+Where the fork's figure goes: the same compiled fork step (forksim.fork.coupling.fork_step) on
+the ride's own recorded inputs (travel, rate, hard-stop force, the tyre's xfrc_applied and the
+body frames at each step), first alone in one compiled loop, then with a MuJoCo step of a second
+copy of the model between calls (the loop without the fork step taken off). The replay leaves
+the ride's /fork rows bit for bit (checked), so both do the ride's very damper work; the
+difference is what the same code costs in place, among MuJoCo's code and data.
+
 A second bare loop, the fork as a native MuJoCo linear spring-damper (joint stiffness and damping
 near the air spring's rate at sag), rides its own trajectory; the fork's cost over it is printed
 as a cross-check (how much a different trajectory moves the tyres' and the control's cost).
@@ -44,6 +51,7 @@ import tempfile
 import time
 
 import mujoco
+import numba
 import numpy as np
 
 from forksim.bike import kernel as kn
@@ -52,6 +60,7 @@ from forksim.bike.logpump import BLOCK_STEPS
 from forksim.bike.ride import RideRun, load_kernels, run_ride
 from forksim.bike.setup import Ride
 from forksim.bike.telemetry import FORK_FIELDS
+from forksim.fork import coupling as fc
 from forksim.terrain import parse_spec
 
 PINNED_TERRAIN = {
@@ -108,9 +117,11 @@ def _fork_dof(ride: Ride) -> int:
     return int(ride.model.joint("fork").dofadr[0])
 
 
-def record_fork_forces(cfg: RideConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def record_fork_forces(cfg: RideConfig, inputs: dict | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The ride's stepping loop (RideRun's, compiled fork, no log), untimed, keeping after each
-    pre_step the fork dof's qfrc_applied and dof_damping: (forces, dampings, final qpos)."""
+    pre_step the fork dof's qfrc_applied and dof_damping: (forces, dampings, final qpos). With
+    `inputs` (a dict), also what each step's fork_step read and the ride's /fork rows, into it
+    (_fork_in_place_cpu's replay)."""
     ride = Ride(cfg)
     coupling = ride.make_coupling(fast=True)
     m, d, n_steps = ride.model, ride.data, cfg.n_steps
@@ -120,16 +131,79 @@ def record_fork_forces(cfg: RideConfig) -> tuple[np.ndarray, np.ndarray, np.ndar
     bundle = ride.step_bundle(rows, fork_rows, fork=coupling.compiled())
     load_kernels(bundle)
     force, damping = np.zeros(n_steps), np.zeros(n_steps)
+    keep = inputs is not None
+    if keep:
+        qa = int(m.joint("fork").qposadr[0])
+        inputs.update(x=np.zeros(n_steps), v=np.zeros(n_steps), stop=np.zeros(n_steps),
+                      xfrc=np.zeros((n_steps,) + d.xfrc_applied.shape), xmat=np.zeros((n_steps,) + d.xmat.shape))
     for n0 in range(0, n_steps, BLOCK_STEPS):
         end = min(n0 + BLOCK_STEPS, n_steps)
         for n in range(n0, end):
             mujoco.mj_step1(m, d)
+            if keep:
+                inputs["x"][n], inputs["v"][n] = d.qpos[qa], d.qvel[dof]
+                inputs["stop"][n], inputs["xmat"][n] = d.qfrc_constraint[dof], d.xmat
             if kn.pre_step(n, bundle) != kn.OK:
                 raise RuntimeError(f"recording ride stopped at step {n}")
             force[n], damping[n] = d.qfrc_applied[dof], m.dof_damping[dof]
+            if keep:
+                inputs["xfrc"][n] = d.xfrc_applied
             mujoco.mj_step2(m, d)
         coupling.finish_step(end - 1, fork_rows[end - 1])   # as RideRun does at a pass's end
+    if keep:   # the state the last step reached, which its row's finish read
+        inputs["rows"], inputs["x_end"], inputs["v_end"] = fork_rows, d.qpos[qa], d.qvel[dof]
     return force, damping, d.qpos.copy()
+
+
+@numba.njit
+def _fork_steps(fork, qa, dof, x, v, stop, xfrc, xmat, qpos, qvel, damping, qfrc, qc, rows, n0, n1, take):
+    """fork_step over steps [n0, n1) on the recorded inputs (take: False = the loop alone)."""
+    for i in range(n0, n1):
+        qpos[qa], qvel[dof], qc[dof] = x[i], v[i], stop[i]
+        if take and fc.fork_step(fork, i, qpos, qvel, damping, qfrc, qc, xfrc[i], xmat[i], rows) != fc.OK:
+            return False
+    return True
+
+
+def _fork_in_place_cpu(cfg: RideConfig, inputs: dict, mode: str) -> list[float]:
+    """CPU s of each pass of the ride's fork steps replayed from `inputs` (record_fork_forces):
+    mode "alone" (one compiled loop a pass), "between" (a MuJoCo step of a second copy of the model,
+    then one step's compiled call) or "between-bare" (the same without the fork step)."""
+    ride = Ride(cfg)
+    m, d, n_steps = ride.model, ride.data, cfg.n_steps
+    coupling = ride.make_coupling(fast=True)
+    fork = coupling.compiled()
+    other = Ride(cfg)
+    om, od = other.model, other.data
+    qa, dof = int(m.joint("fork").qposadr[0]), _fork_dof(ride)
+    qc = np.zeros(m.nv)
+    rows = np.zeros_like(inputs["rows"])
+    args = (inputs["x"], inputs["v"], inputs["stop"], inputs["xfrc"], inputs["xmat"], d.qpos, d.qvel,
+            m.dof_damping, d.qfrc_applied, qc, rows)
+    take = mode != "between-bare"
+    step1, step2 = mujoco.mj_step1, mujoco.mj_step2
+    passes = []
+    for n0 in range(0, n_steps, BLOCK_STEPS):
+        end = min(n0 + BLOCK_STEPS, n_steps)
+        p0 = time.process_time()
+        if mode == "alone":
+            ok = _fork_steps(fork, qa, dof, *args, n0, end, take)
+        else:
+            ok = True
+            for n in range(n0, end):
+                step1(om, od)
+                step2(om, od)
+                ok = _fork_steps(fork, qa, dof, *args, n, n + 1, take) and ok
+        passes.append(time.process_time() - p0)
+        if not ok:
+            raise RuntimeError(f"the replayed fork step failed in the pass from step {n0}")
+        if take:    # as RideRun does at a pass's end: the step's end state is the next step's start
+            d.qpos[qa], d.qvel[dof] = ((inputs["x"][end], inputs["v"][end]) if end < n_steps
+                                       else (inputs["x_end"], inputs["v_end"]))
+            coupling.finish_step(end - 1, rows[end - 1])
+    if take and not np.array_equal(rows, inputs["rows"]):
+        raise RuntimeError("the replayed fork steps left the ride's /fork rows")
+    return passes
 
 
 def _replayed_loop_cpu(cfg: RideConfig, force: np.ndarray, damping: np.ndarray,
@@ -204,11 +278,13 @@ def run(quick: bool) -> list[dict]:
     run_ride(pinned_config(0.2), progress=False)  # load the compiled kernels once
     cfg = pinned_config(duration)
     n = cfg.n_steps
-    force, damping, _ = record_fork_forces(cfg)
+    inputs: dict = {}
+    force, damping, _ = record_fork_forces(cfg, inputs)
     best = dict(logged=np.inf, logged_loop=np.inf, unlogged_loop=np.inf, native=np.inf)
     # per pass of steps, the least CPU any round took: the same simulated second in every round,
     # so interference (a shared machine) is filtered second by second rather than ride by ride
-    passes = dict(logged=None, unlogged=None, replayed=None, replayed_twice=None, native=None)
+    passes = dict(logged=None, unlogged=None, replayed=None, replayed_twice=None, native=None,
+                  alone=None, between=None, between_bare=None)
 
     def keep(name, p):
         passes[name] = np.array(p) if passes[name] is None else np.minimum(passes[name], p)
@@ -228,6 +304,8 @@ def run(quick: bool) -> list[dict]:
         loop, p = _native_loop_cpu(cfg)
         best["native"] = min(best["native"], loop)
         keep("native", p)
+        for mode in ("alone", "between", "between-bare"):
+            keep(mode.replace("-", "_"), _fork_in_place_cpu(cfg, inputs, mode))
     us = {k: v / n * 1e6 for k, v in best.items()}
     per_pass = {k: float(np.sum(v)) / n * 1e6 for k, v in passes.items()}
     writes_us = per_pass["replayed_twice"] - per_pass["replayed"]
@@ -247,6 +325,10 @@ def run(quick: bool) -> list[dict]:
         {"name": "  its two writes a step (the loop writing each twice, less once)", "value": writes_us, "unit": "us"},
         {"name": "  without them", "value": bare_us, "unit": "us"},
         {"name": "fork step + damper over the bare loop (best passes; target <= 2.5)", "value": fork_us, "unit": "us"},
+        {"name": "  the fork step alone on the ride's own inputs (one compiled loop)", "value": per_pass["alone"],
+         "unit": "us"},
+        {"name": "  the same with a MuJoCo step of the model between calls (that loop's own cost taken off)",
+         "value": per_pass["between"] - per_pass["between_bare"], "unit": "us"},
         {"name": "logging over the unlogged ride (best passes; target <= 3)", "value": log_us, "unit": "us"},
         {"name": "unlogged ride / bare loop (best passes)", "value": per_pass["unlogged"] / bare_us, "unit": "x"},
         {"name": "logged ride / bare loop (best passes)", "value": per_pass["logged"] / bare_us, "unit": "x"},
