@@ -15,7 +15,8 @@
   named figures and reports, which each run writes again: a marker file, OUTPUT_MARKER, says
   they are forksim's and lists their names, and a folder holding one of those names that its
   marker does not list (or without a marker) is refused;
-- a folder named like a file (x.png, as a user meaning a file would give it): usage, exit 2;
+- a folder named like a file (x.png, as a user meaning a file would give it), whether or not
+  such a file exists: usage, exit 2;
 - a folder that cannot be written (probed by creating and removing a temporary file,
   which also catches read-only mounts and /proc, where permission bits say nothing for root).
 
@@ -188,8 +189,8 @@ def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | 
                files: Iterable[str] = (), flag: str | None = None, create: bool = True) -> pathlib.Path:
     """A folder the verb writes `files` into, checked (module docstring); it exists after, unless
     not `create` (a dry run: checked the same way, nothing made). A folder named like a file
-    (`file_suffix`: --plot x.png) that is not a file already is usage (UsageError, exit 2),
-    before anything is made."""
+    (`file_suffix`: --plot x.png) is usage (UsageError, exit 2), a file of that name there or
+    not, before anything is made."""
     files = tuple(files)
     if str(path) == "":
         raise UsageError(EMPTY_VALUE, flag)
@@ -203,13 +204,14 @@ def output_dir(path: str | os.PathLike, *, inputs: Iterable[str | os.PathLike | 
             if _same(d / name, src):
                 raise OutputError(shown, f"would overwrite the input {src} with its {name}; "
                                          f"choose another folder")
+    suffix = file_suffix(d)
+    if suffix:          # the name alone says it: usage, whether a file of that name exists or not
+        stem = d.name[:-len(suffix)] or "out"
+        there = "is a file, not a folder, and " if d.is_file() else ""
+        raise UsageError(f"'{path}': {there}a folder's name does not end in a file's suffix ({suffix}); "
+                         f"give a folder (e.g. {d.with_name(stem)})", flag)
     if d.exists() and not d.is_dir():
         raise OutputError(shown, "is a file, not a folder")
-    suffix = file_suffix(d)
-    if suffix:
-        stem = d.name[:-len(suffix)] or "out"
-        raise UsageError(f"'{path}': a folder's name does not end in a file's suffix ({suffix}); "
-                         f"give a folder (e.g. {d.with_name(stem)})", flag)
     theirs = [name for name in files if (d / name).exists()] if d.is_dir() else []
     listed = marked_names(d) if theirs else None
     foreign = [name for name in theirs if not covers(listed, name)]

@@ -27,6 +27,7 @@ from forksim.bike.rider import CRANK_LENGTH_M, posture_for
 from forksim.bike import tire as tr
 from forksim.bike.tire import TireModel, TireParams
 from forksim.constants import AIR_DENSITY_KG_M3, G_M_S2
+from forksim import schema
 from forksim.errors import ParameterError
 from forksim.fork.friction import FrictionParams
 
@@ -49,6 +50,47 @@ TRAPEZOIDAL_DAMPING_JOINTS = ("rider_vertical",)
 #: The posture the rider sets the fork's sag in (module docstring), chosen: the standing attack
 #: position riders are told to set sag in, and the posture of the rough scenarios.
 SETUP_POSTURE = "standing"
+#: The sag grid an impossible equal setup is retried on, to say which sags work (chosen: 0.01,
+#: the precision riders set sag to; the 41 tries across the sag's range took 14 ms of CPU).
+SETUP_SAG_STEP = 0.01
+
+
+class SetupError(ParameterError):
+    """The fork cannot be put on the plain fork's static curve (equal setups) at this sag, travel
+    and rider mass. `reason` says why (the damper's share of the load and the spring solve that
+    failed); `working_sag` is the (lowest, highest) sag fraction that can be set up at the same
+    travel and rider mass, None if none can; `gas_crowds_spring` when the sag is beyond the highest
+    that works: the damper's gas, compressed deeper, leaves the spring too little of the load, and
+    a heavier rider or a shorter travel also bring the setup back into reach. The message names
+    the ride config's fields; `describe` names them as a caller's inputs (the CLI: its flags)."""
+
+    def __init__(self, *, fork: str, spring: str, sag_fraction: float, travel_m: float, rider_mass_kg: float,
+                 reason: str, working_sag: tuple[float, float] | None, gas_crowds_spring: bool):
+        self.fork, self.spring, self.sag_fraction, self.travel_m = fork, spring, sag_fraction, travel_m
+        self.rider_mass_kg, self.reason, self.working_sag = rider_mass_kg, reason, working_sag
+        self.gas_crowds_spring = gas_crowds_spring
+        super().__init__(f"equal setup: {self.describe()}", source="equal setup", key="sag_fraction",
+                         problem=self.describe())
+
+    def describe(self, sag: str = "sag_fraction", travel: str = "travel_m", rider: str | None = "rider_mass_kg") -> str:
+        """The problem in words, the inputs named `sag`, `travel` (a name ending in -mm gets the
+        travel in mm) and `rider` (None: an input the caller has no name for)."""
+        travel_value = f"{self.travel_m * 1e3:g}" if travel.endswith("-mm") else f"{self.travel_m:g}"
+        rider_text = f"a {self.rider_mass_kg:g} kg rider" + (f" ({rider})" if rider else "")
+        head = (f"the {self.fork} fork ({self.spring} spring) cannot be set up at {sag} {self.sag_fraction:g} with "
+                f"{travel} {travel_value} and {rider_text}: {self.reason}")
+        if self.working_sag is None:
+            fix = f"no {sag} in its allowed range works at this travel and rider mass"
+        else:
+            lo, hi = self.working_sag
+            fix = f"{sag} {lo:g} to {hi:g} works at this travel and rider mass"
+        if self.gas_crowds_spring:
+            fix += f", and so would a heavier rider or a shorter {travel}"
+        return f"{head}; {fix}"
+
+    def at(self, source: str, prefix: str = "") -> ParameterError:
+        """The same problem re-located (InputError.at), as a plain ParameterError."""
+        return ParameterError(source=source, key=".".join(k for k in (prefix, self.key) if k), problem=self.problem)
 
 
 class Ride:
@@ -245,9 +287,10 @@ class Ride:
         # here, before the ride, not as a divergence at its first step
         stroke = getattr(getattr(self.damper, "params", None), "piston_stroke_m", None)
         if stroke is not None and cfg.travel_m > stroke + 1e-9:
-            raise ParameterError(f"ride: --travel-mm {cfg.travel_m * 1e3:g} is beyond the {cfg.fork} damper's piston "
-                                 f"stroke, {stroke * 1e3:g} mm (piston_stroke_m): choose --travel-mm up to "
-                                 f"{stroke * 1e3:g}, or a params file with a longer stroke")
+            raise ParameterError(source="ride", key="travel_m",
+                                 problem=f"{cfg.travel_m * 1e3:g} mm is beyond the {cfg.fork} damper's piston stroke, "
+                                         f"{stroke * 1e3:g} mm (piston_stroke_m): choose a travel up to "
+                                         f"{stroke * 1e3:g} mm, or damper params with a longer stroke")
         total = st["total_mass_kg"]
         rider = cfg.rider_mass_kg
         bike = total - rider
@@ -256,27 +299,57 @@ class Ride:
         # is matched to); the front share that makes the springs' static load ((M s - m_us) g)
         # equal the axial load there.
         share = (st["fork_load_n"] / G_M_S2 + st["unsprung_mass_kg"]) / total
-        if cfg.spring == "air":
-            self.reference_spring = springs.air_spring_for_sag(rider, share, cfg.sag_fraction, cfg.travel_m, None,
-                                                               bike_mass_kg=bike,
-                                                               unsprung_mass_kg=st["unsprung_mass_kg"])
-            self.spring = springs.matched_air_spring(self.reference_spring, self.damper, x_s)
-        else:
+
+        def matched(sag_fraction: float):
+            """The plain fork's spring at this sag, and this fork's spring matched to it."""
+            x = sag_fraction * cfg.travel_m
+            if cfg.spring == "air":
+                reference = springs.air_spring_for_sag(rider, share, sag_fraction, cfg.travel_m, None,
+                                                       bike_mass_kg=bike, unsprung_mass_kg=st["unsprung_mass_kg"])
+                return reference, springs.matched_air_spring(reference, self.damper, x)
             base = springs.CoilSpring()
             # Coil rate chosen so the fork sits at the configured sag with the default preload
             # (riders pick a coil by rate for their weight the same way).
-            rate = (st["fork_load_n"] - base.preload_n) / x_s
+            rate = (st["fork_load_n"] - base.preload_n) / x
             if rate <= 0:
-                raise ParameterError(f"ride: coil preload {base.preload_n:g} N leaves no rate for sag "
-                                     f"{cfg.sag_fraction:g} under {st['fork_load_n']:.0f} N")
-            self.reference_spring = springs.CoilSpring(rate_n_m=rate, preload_n=base.preload_n)
-            self.spring = springs.matched_coil_spring(self.reference_spring, self.damper, x_s, cfg.travel_m)
+                raise ParameterError(f"coil preload {base.preload_n:g} N leaves no rate for sag "
+                                     f"{sag_fraction:g} under {st['fork_load_n']:.0f} N")
+            reference = springs.CoilSpring(rate_n_m=rate, preload_n=base.preload_n)
+            return reference, springs.matched_coil_spring(reference, self.damper, x, cfg.travel_m)
+
+        try:
+            self.reference_spring, self.spring = matched(cfg.sag_fraction)
+        except ParameterError as exc:
+            raise self._setup_error(exc, matched) from None
         #: How closely this fork's total static curve follows the plain fork's (forksim.fork.springs).
         self.setup_match = springs.setup_match(self.spring, self.damper, self.reference_spring, x_s, cfg.travel_m)
         #: The seal friction (none for a fork without seals sliding: the rigid fork).
         self.friction = (FrictionParams.sliding(cfg.fork_friction_n) if getattr(self.damper, "has_seals", True)
                          else None)
         self.travel0_m = self._fork_equilibrium()
+
+    def _setup_error(self, exc: ParameterError, matched) -> "SetupError":
+        """The equal setup's failure at the configured sag, said in the ride's inputs, with the sags
+        that do work at this travel and rider mass (tried on SETUP_SAG_STEP's grid across the
+        sag's own range: each try is a closed-form solve and one root find, well under 1 ms)."""
+        cfg, load = self.config, self.setup_static["fork_load_n"]
+        rule = schema.rule_of(RideConfig, "sag_fraction")
+        works = []
+        for k in range(int(round((rule.le - rule.ge) / SETUP_SAG_STEP)) + 1):
+            s = round(rule.ge + k * SETUP_SAG_STEP, 6)
+            try:
+                matched(s)
+            except ParameterError:
+                continue
+            works.append(s)
+        self.damper.reset(cfg.sag_fraction * cfg.travel_m)
+        gas = float(self.damper.force_n())       # the damper's own static force at that sag
+        reason = (f"the damper's gas pushes {gas:.0f} N of the fork's {load:.0f} N static load at that sag, and "
+                  f"{str(exc).removeprefix('equal setup: ')}")
+        return SetupError(fork=cfg.fork, spring=cfg.spring, sag_fraction=cfg.sag_fraction, travel_m=cfg.travel_m,
+                          rider_mass_kg=cfg.rider_mass_kg, reason=reason,
+                          working_sag=(works[0], works[-1]) if works else None,
+                          gas_crowds_spring=bool(works) and cfg.sag_fraction > works[-1])
 
     def _fork_equilibrium(self) -> float:
         """Travel where spring + damper (at rest there) carry the static axial load (bisection)."""

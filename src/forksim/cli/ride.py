@@ -11,6 +11,11 @@ from forksim.cli.common import Parser, check_fork, flag_type, input_path, resolv
 from forksim.errors import ForksimError, ParameterError, UsageError
 
 
+#: The ride's config fields whose range is known only once the ride is set up (the course's length,
+#: the damper's piston stroke), and the flag that sets each: a value out of that range is usage.
+RANGE_FLAGS = {"start_x_m": "--start-x-m", "travel_m": "--travel-mm"}
+
+
 def _parser():
     from forksim.bike.config import POSTURES, RideConfig
 
@@ -114,14 +119,17 @@ def _format(summary: dict, log_path: str | None) -> str:
     ]
     if "rim_strikes" in s:
         lines.append(f"  rim strikes     {s['rim_strikes']:8d}")
+    from forksim.metrics import summary as sm
+
     lk = s.get("locked_fraction")
     if lk is None:      # no sample has the rule's whole window behind it
         from forksim.metrics.events import LOCKED_MIN_S
 
-        lines.append(f"  {'locked out':<15} n/a (a ride shorter than the rule's {LOCKED_MIN_S * 1e3:.0f} ms window)")
+        lines.append(f"  {sm.STILL_LABEL:<15} n/a (a ride shorter than the rule's {LOCKED_MIN_S * 1e3:.0f} ms window)")
     else:
-        lines.append(f"  {'locked out':<15} {100 * lk:7.1f} % of the time (fork did not move)")
-    for key, label in (("lock_valve_fraction", "lockout valve"), ("qr_open_fraction", "QR valve open")):
+        lines.append(f"  {sm.STILL_LABEL:<15} {100 * lk:7.1f} % of the time ({sm.STILL_MEANING})")
+    open_label = sm.OPEN_VALVE_LABELS.get(s.get("open_valve"), sm.OPEN_VALVE_LABELS["qr_open"])
+    for key, label in (("lock_valve_fraction", sm.LOCK_VALVE_LABEL), ("qr_open_fraction", open_label)):
         v = s.get(key)
         lines.append(f"  {label:<15} {'n/a' if v is None else f'{100 * v:7.1f} % of the time'}")
     if "outcome" in s:
@@ -180,12 +188,18 @@ def main(argv: list[str]) -> int:
                             suffixes=(".mcap",), what="log")
         check_new_log(log_path)
     from forksim.bike.ride import run_ride      # after the checks: its kernels take seconds to load
+    from forksim.bike.setup import SetupError
 
     try:
         result = run_ride(config, log_path=log_path, progress=not args.no_progress)
+    except SetupError as exc:      # raised while the ride is set up, before its log is opened
+        words = exc.describe(sag="--sag", travel="--travel-mm", rider=None)
+        if exc.working_sag is not None:     # the flag's value is out of the range this fork can take
+            raise UsageError(words, "--sag") from None
+        raise ParameterError(f"equal setup: {words}") from None
     except (ForksimError, KeyboardInterrupt) as exc:
-        if isinstance(exc, ParameterError) and exc.key == "start_x_m":   # the flag's value is out of the
-            raise UsageError(exc.problem, "--start-x-m") from None       # course's range: usage
+        if isinstance(exc, ParameterError) and exc.key in RANGE_FLAGS:  # a flag's value out of the range
+            raise UsageError(exc.problem, RANGE_FLAGS[exc.key]) from None  # the course or damper allows
         _report_partial(log_path, exc, args.json)
         raise
     summary = result.summary  # with how the ride ended (finished, or end-of-course)

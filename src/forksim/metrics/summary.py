@@ -14,14 +14,27 @@ import numpy as np
 from forksim.metrics import events as ev
 from forksim.metrics import measures
 
+#: The labels a rider reads the summary's fork figures by (the ride's and replay's summary).
+#: `locked_fraction` is the travel rule (forksim.metrics.events.locked_out), whatever the valves
+#: say: a coil fork held by its seals' friction reads "still" as a locked one does. The open-valve
+#: figure is labelled by the valve the damper logged: the auto dampers' QR valve, or the lockouts'
+#: blow-off (which plays its part, events.valve_flags).
+STILL_LABEL = "still"
+STILL_MEANING = (f"travel rate < {ev.LOCKED_RATE_M_S * 1e3:g} mm/s over {ev.LOCKED_MIN_S * 1e3:.0f} ms: "
+                 f"held by friction or a firm setup, or locked out")
+LOCK_VALVE_LABEL = "lockout valve"
+OPEN_VALVE_LABELS = {"qr_open": "QR valve open", "blowoff_open": "blow-off open"}
+
 #: Stayed upright: |lean| never above this (a trail rider rarely leans past ~30 deg on a straight course).
 UPRIGHT_LEAN_RAD = math.radians(30.0)
 #: Stayed on course: never further than this from the course line y = 0 (a singletrack's half-width).
 ON_COURSE_M = 0.5
 
 def summarize(telemetry: Mapping[str, Mapping[str, np.ndarray]], config: Mapping[str, Any]) -> dict[str, Any]:
-    """Distance, speed, upright/on-course, travel used, bottom-outs, peak force, time locked out (the
-    fork did not move, `forksim.metrics.events.locked_out`), the lockout and QR valve flags' time."""
+    """Distance, speed, upright/on-course, travel used, bottom-outs, peak force, time still (the
+    fork did not move, `forksim.metrics.events.locked_out`), the lockout and QR valve (or blow-off)
+    flags' time; `open_valve` names the logged field that figure is of ("qr_open", "blowoff_open"
+    or None: OPEN_VALVE_LABELS)."""
     bike = telemetry["/bike"]
     fork = telemetry["/fork"]
     travel_m = float(config["travel_m"])
@@ -62,6 +75,9 @@ def summarize(telemetry: Mapping[str, Mapping[str, np.ndarray]], config: Mapping
         out["airtime_s"] = ev.airtime_s(tire["t_s"], tire["front_normal_n"], tire["rear_normal_n"])
         if "front_rim_n" in tire:
             out["rim_strikes"] = sum(ev.rim_strikes(tire[f"{w}_rim_n"]) for w in ev.RIM_WHEELS)
-    for values, name in zip(ev.valve_flags(telemetry.get("/damper", {})), ("lock_valve_fraction", "qr_open_fraction")):
+    damper = telemetry.get("/damper", {})
+    for values, name in zip(ev.valve_flags(damper), ("lock_valve_fraction", "qr_open_fraction")):
         out[name] = float(np.mean(ev.flag(values))) if values is not None and values.size else None
+    # the field valve_flags read the open valve from (it prefers qr_open, as this does)
+    out["open_valve"] = next((f for f in OPEN_VALVE_LABELS if f in damper), None)
     return out

@@ -104,7 +104,9 @@ def terrain_data(terrain: Any, where: str) -> dict[str, Any]:
             spec = parse_spec(terrain, source=where, default_name=str(terrain.get("name", "terrain")))
         else:
             raise ParameterError(f"{where}: terrain must be a preset name, a path or a table, got {terrain!r}")
-    except TerrainError as e:
+    except TerrainError as e:   # an inline table's errors name `where` already (its source)
+        if isinstance(terrain, dict):
+            raise ParameterError(str(e), source=e.source, key=e.key, problem=e.problem) from None
         raise ParameterError(f"{where}: {e}") from None
     return plain(spec.to_dict())
 
