@@ -145,3 +145,11 @@ class WithArray(Hostile):
     def __init__(self, table=((0.0, 0.0), (1.0, 1500.0)), **kwargs):
         super().__init__(**kwargs)
         self.table = np.asarray(table, dtype=float)
+
+
+class Named(Hostile):
+    """`state_names` from its params (two names), for the names a log cannot take as they are."""
+
+    def __init__(self, names: tuple[str, ...] = ("force_n", "rate_m_s"), **params):
+        super().__init__(**params)
+        self.state_names = tuple(names)

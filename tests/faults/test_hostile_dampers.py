@@ -57,6 +57,15 @@ AT_SET_UP = [
     ("NoForce", "", ("hostile:NoForce", "force_n")),
     ("ListNames", "", ("hostile:ListNames", "state_names")),
     ("NegativeAtRest", "", ("hostile:NegativeAtRest", "rate_sensitivity_n_s_m", ">= 0")),
+    # state_names the /damper channel cannot take as they are: refused, named, never renamed
+    ("Named", 'names = ["force_n", "force_n"]\n', ("hostile:Named", "state_names", "'force_n' named twice")),
+    ("Named", 'names = ["t_s", "rate_m_s"]\n', ("hostile:Named", "state_names", "'t_s' is reserved")),
+    ("Named", 'names = ["", "rate_m_s"]\n', ("hostile:Named", "state_names", "'' is not an ASCII identifier")),
+    ("Named", 'names = ["force n", "rate_m_s"]\n', ("hostile:Named", "'force n' is not an ASCII identifier",
+                                                    "[A-Za-z_][A-Za-z0-9_]*")),
+    ("Named", 'names = ["1st", "rate_m_s"]\n', ("hostile:Named", "'1st' is not an ASCII identifier")),
+    ("Named", 'names = ["kraft_\u00e9", "rate_m_s"]\n', ("hostile:Named", "'kraft_\u00e9' is not an ASCII")),
+    ("Named", 'names = ["lambda", "rate_m_s"]\n', ("hostile:Named", "'lambda' is not", "Python keyword")),
 ]
 
 

@@ -40,7 +40,8 @@ def _parser() -> Parser:
                     help="run only this scenario, a shipped name or a scenario .toml (repeatable); see --list")
     ap.add_argument("--damper", action="append", default=[], metavar="NAME",
                     help=f"run only this damper (repeatable; default {', '.join(DAMPERS)}); "
-                         f"<damper>-tuned rides the shipped tuned set")
+                         f"<damper>-tuned rides the shipped tuned set; package.module:Class rides your own "
+                         f"damper class with its defaults (e.g. --damper mypkg.mydamper:QuadDamper)")
     ap.add_argument("--out", default=None, help=f"report directory (default {DEFAULT_OUT}, not committed)")
     ap.add_argument("--no-dyno", action="store_true", help="skip the dyno curves")
     ap.add_argument("--tuned", action="store_true",

@@ -20,7 +20,11 @@ RUN_ONLY = ("--workers", "--dask", "--no-plots")
 
 def main(argv: list[str]) -> int:
     ap = Parser(prog="forksim sweep", description=__doc__)
-    ap.add_argument("spec", type=input_path, help="sweep spec TOML (see docs/sweep.md and sweeps/*.toml)")
+    from forksim.resources import preset_names
+
+    ap.add_argument("spec", type=input_path,
+                    help=f"sweep spec TOML, or a shipped one by name ({', '.join(preset_names('sweeps'))}); "
+                         f"the format: docs/sweep.md in forksim's source repository")
     ap.add_argument("--out", default=None, help="output folder (default: logs/sweeps/<sweep name>)")
     ap.add_argument("--cache", default=None, help="case cache folder (default: <out>/cache)")
     ap.add_argument("--workers", type=workers(), default=None,

@@ -14,7 +14,10 @@ damper is told that the fork travelled at constant `rate_m_s` over the last
   1 ms step: for a fork locked by oil compressibility this is about
   `beta A_m1^2 / V_l * dt_s`; for a linear damper it is `c`.
 - `state()`: a float64 array of logged values, named by `state_names`
-  (SI units in the names, e.g. `p_l_pa`, `x_cn_m`, `q1_m3_s`).
+  (SI units in the names, e.g. `p_l_pa`, `x_cn_m`, `q1_m3_s`). The names are the log's /damper
+  fields as they are: each an ASCII identifier that is no Python keyword, none `t_s` or `t_ns`,
+  none twice (forksim.log.schemas.field_names_problem; the registry refuses others when the
+  damper is made, forksim.fork.registry.check_damper).
 
 Travel is fork compression in metres (0 at full extension, positive
 compressing); rate is its time derivative. A user's damper is any class with

@@ -31,6 +31,7 @@ from forksim.damper.protocol import Damper
 from forksim import schema
 from forksim.errors import ParameterError
 from forksim.jit import cache_damage
+from forksim.log.schemas import field_names_problem
 
 #: Every built-in damper (a new one is added here and in _PASSIVE or _AUTO).
 DAMPER_NAMES: tuple[str, ...] = ("auto", "auto-onset", "auto-noqr", "rigid", "linear", "two-stage", "lockout",
@@ -181,6 +182,9 @@ def check_damper(damper: Any, label: str) -> Damper:
     names = getattr(damper, "state_names", None)
     if not isinstance(names, tuple) or not all(isinstance(n, str) for n in names):
         raise ParameterError(f"damper '{label}': state_names must be a tuple of str, got {names!r}")
+    problem = field_names_problem(names)     # the /damper channel's fields: checked before any log opens
+    if problem:
+        raise ParameterError(f"damper '{label}': state_names: {problem}")
     # One probe at rest: the ride would call exactly these.
     try:
         damper.reset(0.0)

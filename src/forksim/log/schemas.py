@@ -33,6 +33,11 @@ from forksim.log.format import NAMESPACE
 TIME_FIELD = "t_ns"
 #: Names the reader adds to every channel; not allowed as channel fields.
 RESERVED_FIELDS = (TIME_FIELD, "t_s")
+#: What a channel's field name may be when a log is written (a damper's `state_names` are the
+#: /damper channel's fields): an ASCII identifier that is no Python keyword, so it is its own
+#: protobuf field name and the name a reader finds, never renamed on the way.
+FIELD_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
+FIELD_NAME_RULE = "an ASCII identifier [A-Za-z_][A-Za-z0-9_]*, not a Python keyword"
 BLOCK, SAMPLE = "Block", "Sample"
 
 _F = descriptor_pb2.FieldDescriptorProto
@@ -60,8 +65,28 @@ def fields_digest(field_names: tuple[str, ...]) -> str:
     return hashlib.sha256("\n".join(field_names).encode()).hexdigest()[:8]
 
 
+def field_names_problem(field_names: tuple[str, ...]) -> str | None:
+    """What is wrong with the field names a new channel is given (None: nothing): each must be
+    FIELD_NAME_RULE, none the reserved sample time (RESERVED_FIELDS), none twice. The writer
+    holds every channel to it, and the damper registry holds a damper's `state_names` to it
+    before any log is opened (forksim.fork.registry.check_damper)."""
+    for name in field_names:
+        if not isinstance(name, str):
+            return f"field names must be strings, got {name!r}"
+        if not (FIELD_NAME.fullmatch(name) and name.isascii()) or keyword.iskeyword(name):
+            return f"{name!r} is not {FIELD_NAME_RULE}"
+        if name in RESERVED_FIELDS:
+            return f"{name!r} is reserved for the sample time (the log's {', '.join(RESERVED_FIELDS)})"
+    dup = sorted({n for n in field_names if field_names.count(n) > 1})
+    if dup:
+        return f"{', '.join(map(repr, dup))} named twice"
+    return None
+
+
 def check_field_names(topic: str, field_names: tuple[str, ...]) -> tuple[str, ...]:
-    """Validate a channel's field names and return their protobuf identifiers."""
+    """Validate a channel's field names and return their protobuf identifiers. Looser than
+    `field_names_problem` (what a new channel is held to): a log written before that rule, with
+    names a protobuf identifier renames, still reads."""
     if not field_names:
         raise LogError(f"channel '{topic}': needs at least one field, got none")
     for name in field_names:
@@ -103,6 +128,11 @@ def _descriptor_set(message_name: str, proto_names: tuple[str, ...], repeated: b
 def channel_types(topic: str, field_names: tuple[str, ...], stem: str | None = None) -> tuple[MessageType, MessageType]:
     """The Block and Sample types of a channel (stem: default from the topic)."""
     names = tuple(field_names)
+    if not names:
+        raise LogError(f"channel '{topic}': needs at least one field, got none")
+    problem = field_names_problem(names)
+    if problem:
+        raise LogError(f"channel '{topic}': {problem}")
     check_field_names(topic, names)
     stem = message_stem(stem or topic)
     digest = fields_digest(names)
