@@ -29,7 +29,7 @@ def test_text_summary_names_every_item(tmp_path, capsys):
     assert rc == 0
     text = capsys.readouterr().out
     for word in ("distance", "upright", "on course", "travel used", "bottom-outs", "peak fork force",
-                 "locked out", "QR valve open", "log:"):
+                 "still", "lockout valve", "QR valve open", "log:"):
         assert word in text
 
 

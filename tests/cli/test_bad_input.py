@@ -285,12 +285,14 @@ def test_an_existing_output_file_is_refused_without_overwrite(tmp_path, capsys, 
 
 
 @pytest.mark.parametrize("flag", ["--out", "--cache"])
-def test_a_sweep_dry_run_names_an_output_folder_that_is_a_file(tmp_path, capsys, flag):
+@pytest.mark.parametrize("name,code", [("se.toml", 2), ("se", 1)])
+def test_a_sweep_dry_run_names_an_output_folder_that_is_a_file(tmp_path, capsys, flag, name, code):
     from forksim.cli.main import main as cli
 
-    f = tmp_path / "se.toml"
+    # named like a file (se.toml): usage, as when no such file is there; a plain name: run time
+    f = tmp_path / name
     f.write_text("not a folder\n")
-    assert cli(["sweep", "spool-preload", flag, str(f), "--dry-run"]) == 1
+    assert cli(["sweep", "spool-preload", flag, str(f), "--dry-run"]) == code
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and flag in err[0] and "is a file, not a folder" in err[0]
     assert f.read_text() == "not a folder\n"
