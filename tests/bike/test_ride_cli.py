@@ -109,6 +109,7 @@ def test_a_travel_beyond_the_auto_dampers_stroke_is_refused_before_the_ride(caps
     from forksim.cli.main import main as cli
 
     assert cli(["ride", "--fork", "auto", "--travel-mm", "200", "--duration-s", "1", "--no-log",
-                "--no-progress"]) == 1
+                "--no-progress"]) == 2     # the flag's value out of the damper's range: usage
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--travel-mm 200" in err[0] and "160 mm" in err[0] and "diverged" not in err[0]
+    assert len(err) == 1 and err[0].startswith("forksim ride: error: --travel-mm: 200 mm is beyond")
+    assert "160 mm" in err[0] and "diverged" not in err[0]

@@ -13,6 +13,7 @@ from forksim import resources
 from forksim.bike.config import RideConfig
 from forksim.bike.setup import Ride, SetupError
 from forksim.cli.main import main as cli
+from forksim.cli.sweep import SHIPPED_EXAMPLE
 from forksim.errors import ParameterError
 from forksim.metrics.events import LOCKED_MIN_S, LOCKED_RATE_M_S
 
@@ -155,8 +156,8 @@ def test_sweep_help_names_the_shipped_specs_and_where_the_docs_are(capsys):
     assert cli(["sweep", "--help"]) == 0
     text = " ".join(capsys.readouterr().out.split())
     assert "docs/sweep.md in forksim's source repository" in text
-    for name in resources.preset_names("sweeps"):
-        assert name in text
+    assert f"`forksim sweep {SHIPPED_EXAMPLE} --dry-run`" in text
+    assert SHIPPED_EXAMPLE in resources.preset_names("sweeps")     # the example is a shipped sweep
 
 
 @pytest.mark.parametrize("verb", [[], ["ride"], ["replay"], ["compare"], ["sweep"], ["export", "sufni"],

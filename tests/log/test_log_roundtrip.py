@@ -3,6 +3,8 @@ the completion marker, and a log that is never written over an existing file."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from numpy.testing import assert_array_equal
@@ -79,14 +81,15 @@ def test_poses_at_the_pose_rate_with_body_frames(ride):
     assert_array_equal(p.quat_wxyz, quat[::step])
 
 
-def test_field_names_that_are_not_identifiers_survive(tmp_path):
-    path = tmp_path / "odd.mcap"
-    with RideLogWriter(path, {}) as w:
-        h = w.add_channel("/fork/state", ("p[l] Pa", "2nd", "class"))
-        w.begin()
-        w.write_block(h, [0], np.array([[1.0, 2.0, 3.0]]))
-    ch = forksim.log.read(path).channels["/fork/state"]
-    assert (ch["p[l] Pa"][0], ch["2nd"][0], ch["class"][0]) == (1.0, 2.0, 3.0)
+@pytest.mark.parametrize("names,words", [
+    (("p[l] Pa",), "'p[l] Pa' is not an ASCII identifier"), (("2nd",), "'2nd' is not"),
+    (("class",), "'class' is not an ASCII identifier [A-Za-z_][A-Za-z0-9_]*, not a Python keyword"),
+    (("kraft_\u00e9",), "'kraft_\u00e9' is not"), (("x", "x"), "'x' named twice")])
+def test_field_names_a_reader_would_see_renamed_are_refused(tmp_path, names, words):
+    # they were written under protobuf identifiers (p_l__Pa, f_2nd, class_) that other readers show
+    with pytest.raises(LogError, match=re.escape(f"channel '/fork/state': {words}")):
+        with RideLogWriter(tmp_path / "odd.mcap", {}) as w:
+            w.add_channel("/fork/state", names)
 
 
 def test_an_interrupted_log_keeps_its_partial_name_and_says_why(tmp_path):

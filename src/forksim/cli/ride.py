@@ -196,7 +196,9 @@ def main(argv: list[str]) -> int:
         words = exc.describe(sag="--sag", travel="--travel-mm", rider=None)
         if exc.working_sag is not None:     # the flag's value is out of the range this fork can take
             raise UsageError(words, "--sag") from None
-        raise ParameterError(f"equal setup: {words}") from None
+        error = ParameterError(f"equal setup: {words}")
+        _report_partial(log_path, error, args.json)
+        raise error from None
     except (ForksimError, KeyboardInterrupt) as exc:
         if isinstance(exc, ParameterError) and exc.key in RANGE_FLAGS:  # a flag's value out of the range
             raise UsageError(exc.problem, RANGE_FLAGS[exc.key]) from None  # the course or damper allows

@@ -13,6 +13,8 @@ from forksim.cli.common import Parser, dask_address, dask_client, exclusive, inp
 SWEEP_FILES = ("cases.csv", "cases.parquet", "designs.csv", "designs.parquet", "summary.json", "pareto.png")
 
 
+#: The shipped sweep --help names as an example (sweeps/spool-preload.toml).
+SHIPPED_EXAMPLE = "spool-preload"
 #: The flags that say how the cases run or what they draw: a dry run runs and draws nothing, so each
 #: is refused beside --dry-run (it would be ignored).
 RUN_ONLY = ("--workers", "--dask", "--no-plots")
@@ -20,11 +22,10 @@ RUN_ONLY = ("--workers", "--dask", "--no-plots")
 
 def main(argv: list[str]) -> int:
     ap = Parser(prog="forksim sweep", description=__doc__)
-    from forksim.resources import preset_names
-
     ap.add_argument("spec", type=input_path,
-                    help=f"sweep spec TOML, or a shipped one by name ({', '.join(preset_names('sweeps'))}); "
-                         f"the format: docs/sweep.md in forksim's source repository")
+                    help=f"sweep spec TOML, or a shipped one by name (e.g. {SHIPPED_EXAMPLE}; `forksim sweep "
+                         f"{SHIPPED_EXAMPLE} --dry-run` lists its cases); the format: docs/sweep.md in forksim's "
+                         f"source repository")
     ap.add_argument("--out", default=None, help="output folder (default: logs/sweeps/<sweep name>)")
     ap.add_argument("--cache", default=None, help="case cache folder (default: <out>/cache)")
     ap.add_argument("--workers", type=workers(), default=None,
