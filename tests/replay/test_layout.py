@@ -116,6 +116,28 @@ def test_a_linear_damper_gets_no_valve_panel(tmp_path):
         assert field in schemas[topic][0].DESCRIPTOR.fields_by_name
 
 
+def test_a_lockout_ride_plots_its_blowoff_opening(tmp_path):
+    """The lockout's blow-off logs its opening in [0, 1], which takes values between as the valve
+    opens over its force band: where it opened, the layout plots it (it was dropped, not being
+    0/1), and the video overlay bands it."""
+    from forksim.replay.overlay import Overlay
+
+    path = tmp_path / "lockout.mcap"
+    run_ride(RideConfig(fork="lockout", terrain="drop-to-flat", duration_s=6.0, planar=True), log_path=path,
+             progress=False)
+    log = forksim.log.read(path)
+    opening = log.channels["/damper"]["blowoff_open"]
+    assert 0.0 < opening.max() <= 1.0 and ((opening > 0.0) & (opening < 1.0)).any()
+    config = _layout(path, tmp_path)["configById"]
+    assert [p["value"].split(".")[-1] for p in config["Plot!valve_openings"]["paths"]] == ["blowoff_open"]
+    schemas = _schemas_and_first_messages(path)
+    for _, p in _message_paths({"configById": config}):
+        topic, _, field = p.partition(".")
+        assert field in schemas[topic][0].DESCRIPTOR.fields_by_name
+    bands = dict(Overlay(log, 320, 240, travel_max_m=0.12, split_m_s=0.1).flags)
+    assert bands["blowoff_open"].any() and not bands["blowoff_open"].all()
+
+
 def test_layout_of_a_missing_log_is_one_line(tmp_path, capsys):
     assert cli(["replay", str(tmp_path / "none.mcap"), "--foxglove-layout", str(tmp_path / "l.json")]) == 1
     err = capsys.readouterr().err.strip().splitlines()

@@ -147,8 +147,30 @@ def airborne(front_normal_n, rear_normal_n) -> np.ndarray:
 
 
 def flag(values) -> np.ndarray:
-    """A logged 0/1 valve flag as booleans."""
+    """A logged 0/1 valve flag (or a valve's opening in [0, 1]) as booleans: on above FLAG_ON."""
     return np.asarray(values) > FLAG_ON
+
+
+#: The built-in dampers' logged valve states: the auto dampers' and the electronic lockout's
+#: flags (0/1) and the lockout's blow-off, which logs its opening in [0, 1] (it opens over a
+#: force band, forksim.damper.passive.lockout_flow).
+VALVE_STATE_FIELDS = ("locked_out", "qr_open", "blowoff_open")
+
+
+def valve_states(damper) -> tuple[list[str], list[str]]:
+    """A /damper record's valve states, for the viewers (the Foxglove layout, the video overlay):
+    (flags: fields whose every value is 0 or 1, a user damper's too; openings: the
+    VALVE_STATE_FIELDS that take values between, each in [0, 1])."""
+    flags, openings = [], []
+    for k, v in damper.items():
+        v = np.asarray(v)
+        if k in ("t_s", "t_ns") or not v.size:
+            continue
+        if np.all((v == 0.0) | (v == 1.0)):
+            flags.append(k)
+        elif k in VALVE_STATE_FIELDS:
+            openings.append(k)
+    return flags, openings
 
 
 def valve_flags(damper) -> tuple[np.ndarray | None, np.ndarray | None]:

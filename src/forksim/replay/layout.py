@@ -3,7 +3,9 @@
 Everything the layout names is read from that log: topics, schema names and protobuf field
 names from the MCAP summary (channels, their metadata, the schemas' FileDescriptorSets), the
 3D panel's frames from the child frames of `/tf`, and the valve states from the damper's logged
-0/1 fields (so a linear damper gets no valve row and the lockout damper its blow-off flag).
+ones (forksim.metrics.events.valve_states): its 0/1 flags as state transitions, a valve's opening
+in [0, 1] as a plot (so a linear damper gets neither, the auto-tuning damper its lockout and QR
+flags, the lockout damper its blow-off's opening).
 
 The file is the layout JSON Foxglove imports (Layouts -> Import from file) and exports: panel
 configs by id (`"<PanelType>!<id>"`: `3D`, `Plot`, `StateTransitions`, `RosOut` for the Log
@@ -17,12 +19,11 @@ import json
 import pathlib
 from dataclasses import dataclass
 
-import numpy as np
-
 from forksim import outputs
 from forksim.errors import LogError
 from forksim.log.format import (EVENTS_TOPIC, FIELDS_KEY, LAYOUT_KEY, RATE_KEY, SCENE_TOPIC, SOURCE_KEY,
                                 TF_TOPIC)
+from forksim.metrics.events import valve_states
 
 FORK_TOPIC = "/fork"
 DAMPER_TOPIC = "/damper"
@@ -112,12 +113,6 @@ def sample_channel(chans: dict[str, Channel], source: str) -> Channel | None:
     return None
 
 
-def flag_fields(values: dict[str, np.ndarray]) -> list[str]:
-    """A channel's 0/1 fields (the damper's valve flags): every logged value is 0 or 1."""
-    return [k for k, v in values.items() if k not in ("t_s", "t_ns") and np.asarray(v).size
-            and np.all((np.asarray(v) == 0.0) | (np.asarray(v) == 1.0))]
-
-
 def bike_frame(child_frames) -> str:
     """The /tf child frame of the bike's main frame ("body/frame" in format 2, "frame" before)."""
     for name in child_frames:
@@ -180,13 +175,17 @@ def foxglove_layout(log, chans: dict[str, Channel] | None = None) -> dict:
     damper = sample_channel(chans, DAMPER_TOPIC)
     if damper is not None and DAMPER_TOPIC in log.channels:
         dpaths = field_paths(damper)
-        flags = [f for f in flag_fields(log.channels[DAMPER_TOPIC]) if f in dpaths]
+        flags, openings = (tuple(f for f in got if f in dpaths) for got in valve_states(log.channels[DAMPER_TOPIC]))
         if flags:
             config["StateTransitions!valves"] = {
                 "foxglovePanelTitle": "Damper valve states" + _rate(damper),
                 "paths": [{"value": dpaths[f], "label": f, "timestampMethod": "receiveTime"} for f in flags],
                 "isSynced": True}
             right.append("StateTransitions!valves")
+        if openings:
+            config["Plot!valve_openings"] = _plot("Damper valve openings [0 shut, 1 open]" + _rate(damper),
+                                                  [(dpaths[f], f) for f in openings])
+            right.append("Plot!valve_openings")
     accel = sample_channel(chans, RIDER_ACCEL_TOPIC)
     if accel is not None:
         config["Plot!rider_accel"] = _plot("Rider accelerations [m/s^2]" + _rate(accel),

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from forksim.replay.layout import flag_fields
+from forksim.metrics.events import flag, valve_states
 
 #: Chosen: 4 s of history, long enough to see a hit, the fork's reply and the valves settle.
 WINDOW_S = 4.0
@@ -79,7 +79,8 @@ class Overlay:
         self.v_max = max(1.0, 1.1 * float(np.abs(self.v).max()) if self.v.size else 1.0)
         damper = log.channels.get("/damper", {})
         self.flag_t = np.asarray(damper.get("t_s", np.zeros(0)), dtype=np.float64)
-        self.flags = [(k, np.asarray(damper[k]) > 0.5) for k in flag_fields(damper)] if damper else []
+        # a band per valve state: its flags, and an opening where it is more than half open
+        self.flags = [(k, flag(damper[k])) for k in sum(valve_states(damper), [])] if damper else []
         bike = log.channels.get("/bike", {})
         self.speed = (np.asarray(bike["t_s"]), np.asarray(bike["speed_m_s"])) if "speed_m_s" in bike else None
         from forksim.metrics.events import severity
