@@ -60,7 +60,9 @@ def test_ride_peak_force_grows_with_edge_height(tmp_path):
     peak = [res.results[c.hash]["metrics"]["peak_fork_force_n"] for c in res.cases]
     travel = [res.results[c.hash]["metrics"]["travel_used_pct"] for c in res.cases]
     assert np.all(np.diff(peak) > 0) and np.all(np.diff(travel) > 0)
-    assert (tmp_path / "metrics_edge.png").stat().st_size > 1000
+    png = (tmp_path / "metrics_edge.png").read_bytes()
+    width, height = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")   # the IHDR chunk
+    assert height <= 3 * width   # one parameter: its metrics wrap into rows (a strip 9x as tall before)
     # coasting: no pedalling loss, so no design has all three default objectives and none is on the front
     assert all(res.results[c.hash]["metrics"]["pedal_loss_pct"] is None for c in res.cases)
     assert res.summary["pareto"] == []
@@ -82,3 +84,11 @@ def test_sweep_case_equals_the_compare_suite_ride(tmp_path, damper):
     assert theirs.error is None, theirs.error
     for key, value in theirs.metrics.items():
         assert ours["metrics"][key] == value, key
+
+
+def test_metric_plot_grid_wraps_one_parameter_only():
+    from forksim.sweep.plots import WRAP_COLUMNS, panel_grid
+
+    assert panel_grid(29, 1) == (8, WRAP_COLUMNS)   # 29 metrics of one parameter: 8 rows of 4
+    assert panel_grid(3, 1) == (1, 3)
+    assert panel_grid(29, 2) == (29, 2)             # two parameters: a row per metric, as before

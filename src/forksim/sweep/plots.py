@@ -46,9 +46,24 @@ def metric_plot_name(scenario: str) -> str:
     return f"metrics_{_safe(scenario)}.png"
 
 
+#: Chosen: at most this many panels across when a sweep varies one parameter (its metrics then
+#: wrap into rows), so a sweep of ~30 metrics reads on a screen instead of as a 5 m strip.
+WRAP_COLUMNS = 4
+
+
+def panel_grid(n_metrics: int, n_params: int) -> tuple[int, int]:
+    """(rows, columns) of a metric plot: one row per metric and a column per parameter, except
+    for one parameter, whose metrics wrap into rows of up to WRAP_COLUMNS panels."""
+    if n_params == 1:
+        cols = min(WRAP_COLUMNS, n_metrics)
+        return math.ceil(n_metrics / cols), cols
+    return n_metrics, n_params
+
+
 def metric_plots(out_dir: pathlib.Path, param_paths: Sequence[str], metrics: Sequence[str], cases: Sequence[Case],
                  results: dict[str, dict[str, Any]]) -> list[pathlib.Path]:
-    """metrics_<scenario>.png: rows = metrics, columns = parameters; references as dashed lines."""
+    """metrics_<scenario>.png: rows = metrics, columns = parameters (one parameter: its metrics
+    wrapped, panel_grid); references as dashed lines."""
     if not param_paths:
         return []
     plt = _mpl()
@@ -59,13 +74,18 @@ def metric_plots(out_dir: pathlib.Path, param_paths: Sequence[str], metrics: Seq
         shown = [m for m in metrics if any(math.isfinite(_num(val[c.index].get(m))) for c in sc)]
         if not shown:
             continue
-        fig, axes = plt.subplots(len(shown), len(param_paths), squeeze=False,
-                                 figsize=(3.0 * len(param_paths) + 0.6, 2.1 * len(shown) + 0.6))
+        rows, cols = panel_grid(len(shown), len(param_paths))
+        wrapped = len(param_paths) == 1
+        # constrained layout keeps the title clear of the top row's panels at any height
+        fig, axes = plt.subplots(rows, cols, squeeze=False, layout="constrained",
+                                 figsize=(3.0 * cols + 0.6, 2.1 * rows + 0.6))
+        for ax in axes.flat[len(shown) * len(param_paths):]:
+            ax.set_visible(False)
         pts = [c for c in sc if c.reference is None]
         refs = [c for c in sc if c.reference is not None]
         for i, m in enumerate(shown):
             for j, p in enumerate(param_paths):
-                ax = axes[i, j]
+                ax = axes[divmod(i, cols)] if wrapped else axes[i, j]
                 xs = [_num(c.params.get(p)) for c in pts]
                 ys = [_num(val[c.index].get(m)) for c in pts]
                 if all(math.isnan(x) for x in xs):   # a categorical parameter: plot by value index
@@ -79,15 +99,18 @@ def metric_plots(out_dir: pathlib.Path, param_paths: Sequence[str], metrics: Seq
                     if rv:
                         ax.axhline(float(np.mean(rv)), ls="--", lw=1, color=_REF_COLOURS[k % len(_REF_COLOURS)],
                                    label=name)
-                if i == len(shown) - 1:
+                if wrapped:
+                    ax.set_title(m, fontsize=7)
                     ax.set_xlabel(p, fontsize=7)
-                if j == 0:
-                    ax.set_ylabel(m, fontsize=7)
+                else:
+                    if i == len(shown) - 1:
+                        ax.set_xlabel(p, fontsize=7)
+                    if j == 0:
+                        ax.set_ylabel(m, fontsize=7)
                 ax.tick_params(labelsize=6)
                 if i == 0 and j == 0 and refs:
                     ax.legend(fontsize=6)
         fig.suptitle(f"scenario {scen}: metrics against parameters", fontsize=9)
-        fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / fig.get_figheight()))   # room for the title
         path = out_dir / metric_plot_name(scen)
         outputs.save_figure(fig, path, dpi=90)
         plt.close(fig)
