@@ -344,8 +344,9 @@ class Ride:
             works.append(s)
         self.damper.reset(cfg.sag_fraction * cfg.travel_m)
         gas = float(self.damper.force_n())       # the damper's own static force at that sag
-        reason = (f"the damper's gas pushes {gas:.0f} N of the fork's {load:.0f} N static load at that sag, and "
-                  f"{str(exc).removeprefix('equal setup: ')}")
+        reason = str(exc).removeprefix("equal setup: ")
+        if abs(gas) > 1e-9:                      # a gas-charged damper: its share is why, mostly
+            reason = f"the damper's gas pushes {gas:.0f} N of the fork's {load:.0f} N static load at that sag, and {reason}"
         return SetupError(fork=cfg.fork, spring=cfg.spring, sag_fraction=cfg.sag_fraction, travel_m=cfg.travel_m,
                           rider_mass_kg=cfg.rider_mass_kg, reason=reason,
                           working_sag=(works[0], works[-1]) if works else None,
