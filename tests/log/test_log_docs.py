@@ -142,3 +142,15 @@ def test_the_viewer_copy_rates_the_docs_quote_are_the_ride_s():
         assert f"| {rate:g} Hz" in row, (topic, rate, row)
     replay = " ".join((DOCS / "replay.md").read_text().split())
     assert f"damper's copy is sampled at {SAMPLE_RATES_HZ['/damper']:g} Hz" in replay
+
+
+def test_the_other_built_in_dampers_share_one_table_that_holds_exactly_their_fields(tmp_path):
+    logged = {}
+    for fork in ("linear", "two-stage", "rigid"):
+        path = tmp_path / f"{fork}.mcap"
+        run_ride(RideConfig(terrain="flat", fork=fork, duration_s=1.0), log_path=path, progress=False)
+        log = forksim.log.read(path)
+        logged[json.loads(log.metadata["damper"]["class"]).rsplit(".", 1)[-1]] = set(log.channels["/damper"]) - {
+            "t_ns", "t_s"}
+    body = _section("/damper", *logged)
+    assert _table_names(body) == set().union(*logged.values())
