@@ -70,8 +70,8 @@ RIM_WHEELS = ("front", "rear")
 #: A valve flag is logged as 0 or 1; above this it is set.
 FLAG_ON = 0.5
 #: Locked out: the fork's travel moved less than this mean rate over LOCKED_MIN_S, chosen: 10 mm/s.
-#: The open passive forks bob at 50-100 mm/s peak while pedalling (docs/compare.md); the ride's
-#: numerical noise is 0.14 mm/s RMS on flat ground (docs/bike.md). Half of it (a 0.75 mm band)
+#: The open passive forks bob at 50-100 mm/s peak while pedalling (docs/compare.md); the fork's
+#: velocity on flat ground is 0.012 mm/s RMS at steady drive, 0.19 mm/s at 85 rpm (README). Half of it (a 0.75 mm band)
 #: no longer converges with the step: a passive fork settling after a hit creeps at a few mm/s.
 LOCKED_RATE_M_S = 0.010
 #: ... over this window, chosen: 150 ms. A bobbing fork slows, and is held by its seals, at each
