@@ -128,8 +128,6 @@ def _descriptor_set(message_name: str, proto_names: tuple[str, ...], repeated: b
 def channel_types(topic: str, field_names: tuple[str, ...], stem: str | None = None) -> tuple[MessageType, MessageType]:
     """The Block and Sample types of a channel (stem: default from the topic)."""
     names = tuple(field_names)
-    if not names:
-        raise LogError(f"channel '{topic}': needs at least one field, got none")
     problem = field_names_problem(names)
     if problem:
         raise LogError(f"channel '{topic}': {problem}")

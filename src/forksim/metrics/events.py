@@ -173,6 +173,13 @@ def valve_states(damper) -> tuple[list[str], list[str]]:
     return flags, openings
 
 
+def open_valve_field(damper) -> str | None:
+    """The field of a damper's logged state that its open-valve figure is read from (valve_flags):
+    the auto dampers' `qr_open`, else a lockout's `blowoff_open`, which plays its part; None
+    for a damper with neither."""
+    return next((f for f in ("qr_open", "blowoff_open") if f in damper), None)
+
+
 def valve_flags(damper) -> tuple[np.ndarray | None, np.ndarray | None]:
     """(lockout valve shut, QR valve open) of a damper's logged state (its /damper fields, 0/1 per
     sample; None where the damper has no such valve), for every figure of them (the ride summary,
@@ -181,13 +188,10 @@ def valve_flags(damper) -> tuple[np.ndarray | None, np.ndarray | None]:
     `locked_out`, is shut whenever its blow-off is not open; the electronic lockout logs its circuit
     as `locked_out` and its blow-off."""
     locked = np.asarray(damper["locked_out"], dtype=float) if "locked_out" in damper else None
-    qr = None
-    if "qr_open" in damper:
-        qr = np.asarray(damper["qr_open"], dtype=float)
-    elif "blowoff_open" in damper:
-        qr = np.asarray(damper["blowoff_open"], dtype=float)
-        if locked is None:
-            locked = 1.0 - qr
+    field = open_valve_field(damper)
+    qr = None if field is None else np.asarray(damper[field], dtype=float)
+    if field == "blowoff_open" and locked is None:
+        locked = 1.0 - qr
     return locked, qr
 
 

@@ -78,6 +78,5 @@ def summarize(telemetry: Mapping[str, Mapping[str, np.ndarray]], config: Mapping
     damper = telemetry.get("/damper", {})
     for values, name in zip(ev.valve_flags(damper), ("lock_valve_fraction", "qr_open_fraction")):
         out[name] = float(np.mean(ev.flag(values))) if values is not None and values.size else None
-    # the field valve_flags read the open valve from (it prefers qr_open, as this does)
-    out["open_valve"] = next((f for f in OPEN_VALVE_LABELS if f in damper), None)
+    out["open_valve"] = ev.open_valve_field(damper)
     return out
