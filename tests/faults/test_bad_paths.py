@@ -12,7 +12,7 @@ import signal
 
 import pytest
 
-from faults_oracle import Expect, Job, attempt, judge, run_jobs, snapshot, write
+from faults_oracle import HERE, Expect, Job, attempt, env_with_path, judge, run_jobs, snapshot, write
 from forksim.damper.params import BIKE, dump_params
 from forksim.outputs import OUTPUT_MARKER
 
@@ -184,7 +184,11 @@ def full_disk_runs(tmp_path_factory, ride_log):
             if "/" in existing:     # an earlier run's output folder: forksim's own files
                 write(d / existing.split("/")[0] / OUTPUT_MARKER, "an earlier run's marker\n")
         before = snapshot(d)
-        jobs.append(Job(argv, d, timeout_s=300, preexec=_file_size_limit(limit)))
+        # no bytecode: a write past the limit is cut short, not refused, and Python's bytecode writer
+        # does not check the count, so the child would leave a truncated .pyc of each module it is
+        # the first to import (every later import of it then fails: seen on a fresh clone)
+        jobs.append(Job(argv, d, timeout_s=300, preexec=_file_size_limit(limit),
+                        env={**env_with_path(HERE), "PYTHONDONTWRITEBYTECODE": "1"}))
         dirs.append((d, before))
     return dict(zip([f[0] for f in FULL], zip(run_jobs(jobs), dirs)))
 

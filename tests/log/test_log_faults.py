@@ -26,7 +26,8 @@ def test_a_full_disk_mid_ride_is_one_line_and_leaves_a_recoverable_log(tmp_path)
     older.write_bytes(b"an earlier log")
     proc = subprocess.run([sys.executable, "-m", "forksim", "ride", "--terrain", "flat", "--planar", "--fork", "linear",
                            "--duration-s", "10", "--out", str(out), "--no-progress"],
-                          capture_output=True, text=True, timeout=300, preexec_fn=_limit_file_size(4_000_000))
+                          capture_output=True, text=True, timeout=300, preexec_fn=_limit_file_size(4_000_000),
+                          env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})   # no .pyc cut short by the limit
     assert proc.returncode == 1, proc.stderr
     err = proc.stderr.strip().splitlines()
     assert len(err) == 1 and "cannot write the log" in err[0] and str(partial_path(out)) in err[0], proc.stderr
