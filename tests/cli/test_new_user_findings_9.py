@@ -120,7 +120,7 @@ def test_a_fork_held_still_by_friction_reads_still_not_locked_out(tmp_path, caps
                 "coil", "--sag", "0.45", "--out", str(tmp_path / "c.mcap"), "--no-progress"]) == 0
     rows = _fork_lines(capsys.readouterr().out)
     assert "locked out" not in rows
-    rule = f"travel rate < {LOCKED_RATE_M_S * 1e3:g} mm/s over {LOCKED_MIN_S * 1e3:.0f} ms"
+    rule = f"moved under {LOCKED_RATE_M_S * LOCKED_MIN_S * 1e3:g} mm in {LOCKED_MIN_S * 1e3:.0f} ms"   # the travel's range
     assert rule in rows["still"] and "% of the time" in rows["still"]
     assert rows["QR valve open"] == "n/a"       # a linear fork has neither valve
 

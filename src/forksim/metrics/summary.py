@@ -20,7 +20,7 @@ from forksim.metrics import measures
 #: figure is labelled by the valve the damper logged: the auto dampers' QR valve, or the lockouts'
 #: blow-off (which plays its part, events.valve_flags).
 STILL_LABEL = "still"
-STILL_MEANING = (f"travel rate < {ev.LOCKED_RATE_M_S * 1e3:g} mm/s over {ev.LOCKED_MIN_S * 1e3:.0f} ms: "
+STILL_MEANING = (f"moved under {ev.LOCKED_BAND_M * 1e3:g} mm in {ev.LOCKED_MIN_S * 1e3:.0f} ms: "
                  f"held by friction or a firm setup, or locked out")
 LOCK_VALVE_LABEL = "lockout valve"
 OPEN_VALVE_LABELS = {"qr_open": "QR valve open", "blowoff_open": "blow-off open"}
