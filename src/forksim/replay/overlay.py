@@ -80,7 +80,8 @@ class Overlay:
         damper = log.channels.get("/damper", {})
         self.flag_t = np.asarray(damper.get("t_s", np.zeros(0)), dtype=np.float64)
         # a band per valve state: its flags, and an opening where it is more than half open
-        self.flags = [(k, flag(damper[k])) for k in sum(valve_states(damper), [])] if damper else []
+        flags, openings = valve_states(damper) if damper else ([], [])
+        self.flags = [(k, flag(damper[k])) for k in flags + openings]
         bike = log.channels.get("/bike", {})
         self.speed = (np.asarray(bike["t_s"]), np.asarray(bike["speed_m_s"])) if "speed_m_s" in bike else None
         from forksim.metrics.events import severity
