@@ -3,6 +3,11 @@
     python benchmarks/bench_convergence.py                 # edge + drop scenarios, every damper
     python benchmarks/bench_convergence.py --out docs --workers 2
     python benchmarks/bench_convergence.py --scenario edge-10cm-6ms --damper auto
+    python benchmarks/bench_convergence.py --out docs --finer     # the failures further down
+
+`--finer` reads the table already in --out and rides only its failing (scenario, damper) pairs
+at `FINER_STEPS_S` (1 ms halved four times), writing `convergence_finer.md` there: where each
+failing metric settles, and which step first agrees with the finest within the rule's 3 %.
 
 Rides each (scenario, damper) of the edge and drop scenarios (seed 0) at the three steps of
 forksim.compare.convergence.STEPS_S (RideConfig.dt_s), applies its rule (3 %, or the unit's
@@ -28,20 +33,26 @@ def _cpu_s() -> float:
     return t.user + t.system + t.children_user + t.children_system
 
 
-def ride_all(scenario_names, dampers, seed: int, workers: int):
-    """RunRecords per step: {dt_s: [RunRecord, ...]} (the rides through forksim.parallel)."""
+#: The step ladder of --finer: the table's three steps and two more halvings.
+FINER_STEPS_S = (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
+
+
+def ride_all(scenario_names, dampers, seed: int, workers: int, steps=None, pairs=None):
+    """RunRecords per step: {dt_s: [RunRecord, ...]} (the rides through forksim.parallel), of every
+    (scenario, damper), or only of `pairs`, at each of `steps` (default: the table's STEPS_S)."""
     from forksim.compare.convergence import STEPS_S
     from forksim.compare.scenarios import scenario
     from forksim.compare.suite import ride_scenario
     from forksim.parallel.executors import make_executor
 
-    scens = [scenario(n) for n in scenario_names]
-    tasks = [((dt, s.name, d), ride_scenario, (s, d, seed, {"dt_s": dt}))
-             for dt in STEPS_S for s in scens for d in dampers]
+    steps = STEPS_S if steps is None else tuple(steps)
+    pairs = [(n, d) for n in scenario_names for d in dampers] if pairs is None else list(pairs)
+    scens = {n: scenario(n) for n, _ in pairs}
+    tasks = [((dt, n, d), ride_scenario, (scens[n], d, seed, {"dt_s": dt})) for dt in steps for n, d in pairs]
     # finest first: the longest tasks start first (better packing on few cores)
     tasks.sort(key=lambda t: t[0][0])
     ex = make_executor(workers)
-    out: dict[float, list] = {dt: [] for dt in STEPS_S}
+    out: dict[float, list] = {dt: [] for dt in steps}
     try:
         for (dt, _, _), rec in ex.run(tasks):
             out[dt].append(rec)
@@ -61,6 +72,51 @@ def convergence(scenario_names, dampers, *, seed: int = 0, workers: int = 1):
     meta = {"seed": seed, "rides": sum(len(v) for v in records.values()), "workers": workers,
             "wall_s": round(time.perf_counter() - t0, 1), "cpu_s": round(_cpu_s() - c0, 1)}
     return cs, meta, failed_rides
+
+
+def finer(out_dir: str, seed: int, workers: int) -> tuple[str, int]:
+    """The failing rows of the table in out_dir, ridden down FINER_STEPS_S: convergence_finer.md
+    there (its path), and how many rows still fail between the two finest steps."""
+    import json
+    import pathlib
+
+    from forksim.compare.convergence import REL_TOL, TABLE_STEM, check
+
+    table = pathlib.Path(out_dir) / f"{TABLE_STEM}.json"
+    try:
+        fails = [c for c in json.loads(table.read_text(encoding="utf-8"))["checks"] if not c["ok"]]
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise SystemExit(f"--finer: no readable convergence table at {table} ({e}); run without --finer first")
+    from forksim.compare.metrics import all_metrics
+
+    units = {m.key: (m.unit, m.fmt) for m in all_metrics()}
+    pairs = sorted({(c["scenario"], c["damper"]) for c in fails})
+    t0, c0 = time.perf_counter(), _cpu_s()
+    records = ride_all([], [], seed, workers, FINER_STEPS_S, pairs)
+    by = {dt: {(r.scenario, r.damper): r for r in rs} for dt, rs in records.items()}
+    steps = ", ".join(f"{1e3 * dt:g}" for dt in FINER_STEPS_S)
+    lines = ["# The convergence table's failures, further down the step", "",
+             f"Each failing row of {TABLE_STEM}.md ridden at {steps} ms (seed {seed}; "
+             f"{sum(len(v) for v in records.values())} rides, {time.perf_counter() - t0:.0f} s wall, "
+             f"{_cpu_s() - c0:.0f} s CPU). \"settles at\": the coarsest step whose value agrees with every "
+             f"finer one by the table's rule ({100 * REL_TOL:g} % or the unit's floor); \"still moving\" where "
+             "not even the two finest agree.", "",
+             "| scenario | damper | metric | " + " | ".join(f"{1e3 * dt:g} ms" for dt in FINER_STEPS_S)
+             + " | settles at |", "|" + "---|" * (len(FINER_STEPS_S) + 4)]
+    moving = 0
+    for c in fails:
+        runs = [by[dt].get((c["scenario"], c["damper"])) for dt in FINER_STEPS_S]
+        vals = [None if r is None or r.error else r.metrics.get(c["metric"]) for r in runs]
+        unit, fmt = units.get(c["metric"], ("", ""))
+        settle = next((f"{1e3 * FINER_STEPS_S[i]:g} ms" for i in range(len(vals) - 1)
+                       if check(c["scenario"], c["damper"], c["metric"], unit, fmt, vals[i:]).ok), None)
+        moving += settle is None
+        lines.append(f"| {c['scenario']} | {c['damper']} | {c['metric']} | "
+                     + " | ".join("n/a" if v is None else f"{v:.4g}" for v in vals)
+                     + f" | {settle or 'still moving'} |")
+    path = pathlib.Path(out_dir) / f"{TABLE_STEM}_finer.md"
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return str(path), moving
 
 
 def run(quick: bool) -> list[dict]:
@@ -89,7 +145,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scenario", action="append", default=[], help="scenario name(s) (default: edges and drops)")
     ap.add_argument("--damper", action="append", default=[], help="damper name(s) (default: every compare damper)")
     ap.add_argument("--seed", type=int, default=0, help="terrain seed (default 0)")
+    ap.add_argument("--finer", action="store_true",
+                    help="ride the failing rows of the table already in --out down to 0.0625 ms")
     args = ap.parse_args(argv)
+    if args.finer:
+        path, moving = finer(args.out, args.seed, max(1, args.workers))
+        with open(path, encoding="utf-8") as f:
+            print(f.read(), end="")
+        return 1 if moving else 0
     names = args.scenario or [s.name for s in scenarios() if s.name.startswith(EDGE_AND_DROP)]
     dampers = args.damper or list(DAMPERS)
     cs, meta, failed_rides = convergence(names, dampers, seed=args.seed, workers=max(1, args.workers))
