@@ -128,3 +128,28 @@ def test_a_shipped_example_sweep_loads_by_name_or_shipped_path_from_any_folder(t
     assert by_name.name == by_path.name == "spool-preload" and len(expand(by_name)) == len(expand(by_path))
     with pytest.raises(ParameterError, match="elsewhere/spool-preload.toml: sweep spec not found"):
         load("elsewhere/spool-preload.toml")           # another folder's path is the user's, not ours
+
+
+def test_a_sweep_starts_from_a_shipped_tuned_set(tmp_path):
+    """`damper.spec = "linear-tuned"` rides linear with the shipped set's values, the same cases
+    (hashes) as naming linear with those values; a varied parameter overrides the set's value."""
+    from forksim.compare.tuned import shipped_params
+
+    tuned_c = shipped_params("linear-tuned")["damping_n_s_m"]
+    base = GOOD.replace('"damper.spec" = "linear"', '"damper.spec" = "linear-tuned"')
+    fixed = base.replace('"damper.damping_n_s_m" = { min = 500.0, max = 2000.0, n = 3 }',
+                         '"dyno.frequency_hz" = { values = [2.0, 4.0] }')
+    cases = expand(load(_write(tmp_path, fixed)))
+    assert [c.config["damper"] for c in cases] == [{"spec": "linear", "damping_n_s_m": tuned_c}] * 2
+    explicit = expand(load(_write(tmp_path, fixed.replace('"damper.spec" = "linear-tuned"',
+                                                          f'"damper.spec" = "linear"\n"damper.damping_n_s_m" = {tuned_c!r}'))))
+    assert [c.hash for c in cases] == [c.hash for c in explicit]
+    varied = expand(load(_write(tmp_path, base)))
+    assert [c.config["damper"]["damping_n_s_m"] for c in varied] == [500.0, 1250.0, 2000.0]
+
+
+def test_a_sweep_from_an_unknown_tuned_set_names_the_shipped_ones(tmp_path):
+    with pytest.raises(ParameterError) as ei:
+        expand(load(_write(tmp_path, GOOD.replace('"damper.spec" = "linear"', '"damper.spec" = "stiff-tuned"'))))
+    msg = str(ei.value)
+    assert "\n" not in msg and "stiff-tuned" in msg and "linear-tuned" in msg

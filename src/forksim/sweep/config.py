@@ -5,6 +5,7 @@ its evaluator needs; its sha256 is the cache key, so nothing that changes a
 result may live outside it. Sections:
 
     damper   {"spec": "auto", <every field of that damper's params dataclass>}
+             (a spec naming a shipped tuned set, "linear-tuned", starts from its values)
              valves of the auto-tuning damper nest: damper.cn.preload_n, and so do the
              electronic damper's circuits: damper.locked.blowoff_force_n, damper.open.<field>
     spring   {"kind": "air"|"coil", "sag_fraction", "travel_m"}
@@ -71,7 +72,7 @@ def passive_class(spec: str) -> type:
 
     if spec in AUTO_SPECS or spec not in DAMPER_NAMES:
         raise ParameterError(f"damper.spec: unknown damper {spec!r}; a sweep varies the built-ins: "
-                             f"{', '.join(DAMPER_NAMES)}")
+                             f"{', '.join(DAMPER_NAMES)}, or starts from a shipped tuned set (<damper>-tuned)")
     damper = make_damper(spec)
     if not dataclasses.is_dataclass(getattr(damper, "params", None)):
         raise ParameterError(f"damper '{spec}' exposes no params dataclass; a sweep cannot vary it")
@@ -79,17 +80,32 @@ def passive_class(spec: str) -> type:
 
 
 def damper_defaults(spec: str) -> dict[str, Any]:
-    """{"spec": spec, **params} for a built-in damper name (its default params)."""
+    """{"spec": spec, **params} for a built-in damper name (its default params), or for a shipped
+    tuned set (`linear-tuned`): its damper with the set's params, so a sweep varies around the
+    tuned set (the section's spec is then the set's damper, `linear`: the same damper and values
+    are the same case, whichever name they came by)."""
     if not isinstance(spec, str):
         raise ParameterError(f"damper.spec must be a damper name, got {spec!r}")
+    from forksim.compare.dampers import base_damper, is_tuned
+
+    if is_tuned(spec):
+        from forksim.compare.tuned import shipped_params
+        from forksim.fork.registry import make_damper
+
+        table = shipped_params(spec)          # ParameterError naming the shipped sets if none
+        return _section(base_damper(spec), make_damper(base_damper(spec), table).params)
     if spec in AUTO_SPECS:
         from forksim.damper.params import get_params_set
-        params = plain(get_params_set(AUTO_SETS[spec]))
+        return _section(spec, get_params_set(AUTO_SETS[spec]))
+    # The passive dampers keep their params dataclass on .params (fresh, default).
+    return _section(spec, passive_class(spec)().params)
+
+
+def _section(spec: str, params_obj: Any) -> dict[str, Any]:
+    params = plain(params_obj)
+    if spec in AUTO_SPECS:
         for v in ("cn", "rn", "cb", "rb"):   # a valve's name is its key; not a parameter
             params[v].pop("name", None)
-    else:
-        # The passive dampers keep their params dataclass on .params (fresh, default).
-        params = plain(passive_class(spec)().params)
     return {"spec": spec, **params}
 
 
