@@ -25,53 +25,22 @@ import os
 import sys
 import time
 
-EDGE_AND_DROP = ("edge-", "drop-")
-
-
-def _cpu_s() -> float:
-    t = os.times()
-    return t.user + t.system + t.children_user + t.children_system
-
-
 #: The step ladder of --finer: the table's three steps and two more halvings.
 FINER_STEPS_S = (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
 
 
-def ride_all(scenario_names, dampers, seed: int, workers: int, steps=None, pairs=None):
-    """RunRecords per step: {dt_s: [RunRecord, ...]} (the rides through forksim.parallel), of every
-    (scenario, damper), or only of `pairs`, at each of `steps` (default: the table's STEPS_S)."""
-    from forksim.compare.convergence import STEPS_S
+def convergence(scenario_names, dampers, *, seed: int = 0, workers: int = 1, out: str | None = None):
+    """The table's checks, its run's meta and the failed rides (forksim.compare.convergence_runs),
+    written into `out` when given."""
+    import tempfile
+
+    from forksim.compare.convergence_runs import run_convergence
     from forksim.compare.scenarios import scenario
-    from forksim.compare.suite import ride_scenario
-    from forksim.parallel.executors import make_executor
 
-    steps = STEPS_S if steps is None else tuple(steps)
-    pairs = [(n, d) for n in scenario_names for d in dampers] if pairs is None else list(pairs)
-    scens = {n: scenario(n) for n, _ in pairs}
-    tasks = [((dt, n, d), ride_scenario, (scens[n], d, seed, {"dt_s": dt})) for dt in steps for n, d in pairs]
-    # finest first: the longest tasks start first (better packing on few cores)
-    tasks.sort(key=lambda t: t[0][0])
-    ex = make_executor(workers)
-    out: dict[float, list] = {dt: [] for dt in steps}
-    try:
-        for (dt, _, _), rec in ex.run(tasks):
-            out[dt].append(rec)
-    finally:
-        ex.close()
-    return out
-
-
-def convergence(scenario_names, dampers, *, seed: int = 0, workers: int = 1):
-    from forksim.compare.convergence import checks
-    from forksim.compare.metrics import all_metrics
-
-    t0, c0 = time.perf_counter(), _cpu_s()
-    records = ride_all(scenario_names, dampers, seed, workers)
-    cs = checks(records, all_metrics())
-    failed_rides = sorted({(dt, r.scenario, r.damper, r.error) for dt, rs in records.items() for r in rs if r.error})
-    meta = {"seed": seed, "rides": sum(len(v) for v in records.values()), "workers": workers,
-            "wall_s": round(time.perf_counter() - t0, 1), "cpu_s": round(_cpu_s() - c0, 1)}
-    return cs, meta, failed_rides
+    with tempfile.TemporaryDirectory() as tmp:
+        cs, meta, failed, _ = run_convergence([scenario(n) for n in scenario_names], dampers, seed,
+                                              out or tmp, workers=workers, progress=False)
+    return cs, meta, failed
 
 
 def finer(out_dir: str, seed: int, workers: int) -> tuple[str, int]:
@@ -91,14 +60,17 @@ def finer(out_dir: str, seed: int, workers: int) -> tuple[str, int]:
 
     units = {m.key: (m.unit, m.fmt) for m in all_metrics()}
     pairs = sorted({(c["scenario"], c["damper"]) for c in fails})
-    t0, c0 = time.perf_counter(), _cpu_s()
-    records = ride_all([], [], seed, workers, FINER_STEPS_S, pairs)
+    from forksim.compare.convergence_runs import cpu_time_s, ride_steps
+    from forksim.compare.scenarios import scenario
+
+    t0, c0 = time.perf_counter(), cpu_time_s()
+    records = ride_steps([(scenario(n), d) for n, d in pairs], seed, FINER_STEPS_S, workers=workers)
     by = {dt: {(r.scenario, r.damper): r for r in rs} for dt, rs in records.items()}
     steps = ", ".join(f"{1e3 * dt:g}" for dt in FINER_STEPS_S)
     lines = ["# The convergence table's failures, further down the step", "",
              f"Each failing row of {TABLE_STEM}.md ridden at {steps} ms (seed {seed}; "
              f"{sum(len(v) for v in records.values())} rides, {time.perf_counter() - t0:.0f} s wall, "
-             f"{_cpu_s() - c0:.0f} s CPU). \"settles at\": the coarsest step whose value agrees with every "
+             f"{cpu_time_s() - c0:.0f} s CPU). \"settles at\": the coarsest step whose value agrees with every "
              f"finer one by the table's rule ({100 * REL_TOL:g} % or the unit's floor); \"still moving\" where "
              "not even the two finest agree.", "",
              "| scenario | damper | metric | " + " | ".join(f"{1e3 * dt:g} ms" for dt in FINER_STEPS_S)
@@ -120,13 +92,14 @@ def finer(out_dir: str, seed: int, workers: int) -> tuple[str, int]:
 
 
 def run(quick: bool) -> list[dict]:
+    from forksim.compare.convergence_runs import impact_scenarios
     from forksim.compare.dampers import DAMPERS
     from forksim.compare.scenarios import scenarios
 
     if quick:
         names, dampers = ["edge-10cm-6ms"], ["linear", "auto"]
     else:
-        names, dampers = [s.name for s in scenarios() if s.name.startswith(EDGE_AND_DROP)], list(DAMPERS)
+        names, dampers = [s.name for s in impact_scenarios(scenarios())], list(DAMPERS)
     cs, meta, _ = convergence(names, dampers, workers=os.cpu_count() or 1)
     present = [c for c in cs if any(v is not None for v in c.values)]
     return [{"name": "convergence: metrics checked (1 ms vs 0.5 and 0.25 ms)", "value": len(present), "unit": ""},
@@ -135,7 +108,8 @@ def run(quick: bool) -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from forksim.compare.convergence import markdown, write_table
+    from forksim.compare.convergence import markdown
+    from forksim.compare.convergence_runs import impact_scenarios
     from forksim.compare.dampers import DAMPERS
     from forksim.compare.scenarios import scenarios
 
@@ -153,10 +127,10 @@ def main(argv: list[str] | None = None) -> int:
         with open(path, encoding="utf-8") as f:
             print(f.read(), end="")
         return 1 if moving else 0
-    names = args.scenario or [s.name for s in scenarios() if s.name.startswith(EDGE_AND_DROP)]
+    names = args.scenario or [s.name for s in impact_scenarios(scenarios())]
     dampers = args.damper or list(DAMPERS)
-    cs, meta, failed_rides = convergence(names, dampers, seed=args.seed, workers=max(1, args.workers))
-    paths = write_table(cs, args.out, meta)
+    cs, meta, failed_rides = convergence(names, dampers, seed=args.seed, workers=max(1, args.workers), out=args.out)
+    paths = {"markdown": f"{args.out}/convergence.md", "json": f"{args.out}/convergence.json"}
     text = markdown(cs, meta)
     bad = [line for line in text.splitlines() if "| **NO** |" in line]
     print("\n".join(text.splitlines()[:6] + bad))

@@ -62,3 +62,29 @@ def test_a_scenario_file_is_read_and_a_bad_one_is_a_run_time_error(tmp_path, cap
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"{bad}: rider.speed_m_s: must be > 0, got -6" in err[0]
     assert not (tmp_path / "never" / "report.html").exists()
+
+
+def test_convergence_rides_the_impacts_and_the_report_links_its_table(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "rep"
+    rc = cli.main(["compare", "--quick", "--scenario", "edge-5cm-3ms", "--scenario", "climb-seated",
+                   "--damper", "linear", "--damper", "auto", "--no-dyno", "--workers", "2", "--out", str(out),
+                   "--convergence", "--json", "--no-progress"])
+    assert rc == 0
+    data = json.loads(capsys.readouterr().out)
+    table = json.loads((out / "convergence.json").read_text())
+    # the edge (not the climb) at the three steps, each damper: one row per metric per pair
+    assert table["meta"]["rides"] == 6 and {c["scenario"] for c in table["checks"]} == {"edge-5cm-3ms"}
+    assert {c["damper"] for c in table["checks"]} == {"linear", "auto"}
+    assert data["convergence"]["checked"] == table["summary"]["checked"] > 0
+    assert "[The table](convergence.md)" in (out / "report.md").read_text()
+    assert "step_sensitive" in json.loads((out / "results.json").read_text())["verdicts"][0]
+
+
+def test_convergence_needs_an_impact_scenario(tmp_path, capsys):
+    rc = cli.main(["compare", "--scenario", "climb-seated", "--convergence", "--out", str(tmp_path / "x")])
+    assert rc == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--convergence: none of the chosen scenarios is an edge or a drop" in err[0]
+    assert not (tmp_path / "x").exists()

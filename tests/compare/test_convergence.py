@@ -67,3 +67,26 @@ def test_the_report_links_the_table_written_beside_it(tmp_path):
     md = open(paths["markdown"], encoding="utf-8").read()
     assert 'href="convergence.md"' in html and "[The table](convergence.md)" in md
     assert "1 of 2 metrics" in md and "failing: peak_fork_force_n" in md
+
+
+def test_the_report_marks_a_verdict_resting_on_a_metric_the_step_moves(tmp_path):
+    """auto (900 N) beats linear (1000 N) on peak force; where the table fails linear's peak force
+    on that scenario, the verdict carries the mark in the matrix and the verdict list, and
+    results.json says so; where the table passes, nothing is marked."""
+    from forksim.compare.report import STEP_MARK, write_report
+
+    ms = [metric("peak_fork_force_n")]
+    moving, steady = tmp_path / "moving", tmp_path / "steady"
+    C.write_table(C.checks({1e-3: [_rec(1000.0)], 5e-4: [_rec(1020.0)], 2.5e-4: [_rec(1060.0)]}, ms), moving)
+    C.write_table(C.checks({1e-3: [_rec(1000.0)], 5e-4: [_rec(1001.0)], 2.5e-4: [_rec(1002.0)]}, ms), steady)
+    paths = write_report(_tiny_suite(), moving)
+    md = open(paths["markdown"], encoding="utf-8").read()
+    panel = md[md.index("**auto vs linear**"):]
+    row = next(line for line in panel.splitlines() if line.startswith("| edge |"))
+    assert f"% {STEP_MARK}" in row and "1 verdict(s) rest on a metric that moves" in md
+    verdicts = json.loads(open(paths["json"], encoding="utf-8").read())["verdicts"]
+    force = [v for v in verdicts if v["metric"] == "peak_fork_force_n"]
+    assert force and all(v["step_sensitive"] for v in force) and force[0]["verdict"] == "win"
+    paths = write_report(_tiny_suite(), steady)
+    assert STEP_MARK not in open(paths["markdown"], encoding="utf-8").read()
+    assert not any(v["step_sensitive"] for v in json.loads(open(paths["json"], encoding="utf-8").read())["verdicts"])

@@ -20,7 +20,7 @@ SEEDS_WHY = "chosen: 100 seeds are 7000 rides; the interval narrows as 1/sqrt(n)
 DEFAULT_OUT = "logs/compare"
 #: The flags of a comparison run: --list runs none, so each is refused beside it (it would be ignored).
 RUN_FLAGS = ("--scenario", "--damper", "--quick", "--seeds", "--first-seed", "--workers", "--dask", "--out",
-             "--no-dyno", "--tuned", "--sensitivity")
+             "--no-dyno", "--tuned", "--sensitivity", "--convergence")
 
 
 def _parser() -> Parser:
@@ -52,6 +52,10 @@ def _parser() -> Parser:
     ap.add_argument("--sensitivity", action="store_true",
                     help="also ride the suite again with each uncertain input (forksim.compare.sensitivity.INPUTS) "
                          "set low and high, and show how the verdicts move")
+    ap.add_argument("--convergence", action="store_true",
+                    help="also ride the edge and drop scenarios among those chosen at 1, 0.5 and 0.25 ms (first "
+                         "seed, every damper), write the convergence table (convergence.md) into OUT and mark "
+                         "each verdict that rests on a metric the step moves by more than 3 %%")
     ap.add_argument("--list", action="store_true", help="list the scenarios and exit (with --json: as JSON)")
     ap.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
     ap.add_argument("--no-progress", action="store_true", help="no progress bars (as the other verbs)")
@@ -117,6 +121,12 @@ def main(argv: list[str]) -> int:
     for d in dampers:
         with resolving("--damper"):
             check_fork(d)
+    if args.convergence:
+        from forksim.compare.convergence_runs import IMPACT_PREFIXES, impact_scenarios
+
+        if not impact_scenarios(chosen):
+            raise UsageError(f"none of the chosen scenarios is an edge or a drop (a name starting "
+                             f"{' or '.join(IMPACT_PREFIXES)}), which the convergence table covers", "--convergence")
     n_seeds = args.seeds if args.seeds is not None else (1 if args.quick else DEFAULT_SEEDS)
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     seeds = list(range(args.first_seed, args.first_seed + n_seeds))
@@ -136,7 +146,10 @@ def main(argv: list[str]) -> int:
         else:
             make_damper(base_damper(d))
     with dask_client(args.dask) as client:     # the extra and the scheduler, before the report folder
-        out = outputs.output_dir(args.out, files=REPORT_FILES, flag="--out")
+        from forksim.compare.convergence import TABLE_FILES
+
+        out = outputs.output_dir(args.out, files=REPORT_FILES + (TABLE_FILES if args.convergence else ()),
+                                 flag="--out")
         if args.tuned:
             tuned_dampers, tuned_params, tuned_records = _tune(dampers, out, workers, client, argv,
                                                                not args.no_progress)
@@ -156,10 +169,22 @@ def main(argv: list[str]) -> int:
 
             table = run_sensitivity(suite, chosen, workers=workers, client=client,
                                     progress=not args.no_progress)
+        conv = None
+        if args.convergence:
+            from forksim.compare.convergence import summary
+            from forksim.compare.convergence_runs import run_convergence
+
+            cs, _, conv_failed, _ = run_convergence(chosen, dampers, seeds[0], out, params=params, workers=workers,
+                                                    client=client, progress=not args.no_progress)
+            conv = summary(cs)
+            for dt, scen, damper, err in conv_failed:
+                print(f"forksim compare: convergence ride failed at dt {dt:g} s: {scen}/{damper}: {err}",
+                      file=sys.stderr)
     paths = write_report(suite, args.out, sensitivity=table)
     failed = sum(r.error is not None for r in suite.runs)
     if args.json:
-        data = suite.to_dict() | ({"sensitivity": table.to_dict()} if table is not None else {})
+        data = (suite.to_dict() | ({"sensitivity": table.to_dict()} if table is not None else {})
+                | ({"convergence": conv} if conv is not None else {}))
         print(json.dumps(jsonable(data), indent=1, allow_nan=False))
     else:
         print(f"{len(suite.runs)} rides ({failed} failed) in {suite.meta['wall_s']:.1f} s "
@@ -167,6 +192,9 @@ def main(argv: list[str]) -> int:
         for subject, by in verdict_counts(suite.verdicts).items():
             for opp, c in by.items():
                 print(f"  {subject:<10} vs {opp:<10} wins {c['win']:>3}  losses {c['lose']:>3}  ties {c['tie']:>3}")
+        if conv is not None:
+            print(f"  convergence: {conv['checked'] - conv['failed']} of {conv['checked']} metrics agree at 1 ms "
+                  f"with 0.5 and 0.25 ms")
         if table is not None:
             for row in table.rows:
                 print(f"  sensitivity: {row['input']} = {row['value']:g}: {len(row['changed'])} of "

@@ -32,6 +32,8 @@ import pathlib
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
+from forksim import outputs
+
 #: Relative tolerance (chosen: 3 %, below the smallest effect the verdicts call).
 REL_TOL = 0.03
 #: The steps compared: the ride's (first) against its halves.
@@ -43,6 +45,8 @@ ABS_FLOOR = {"m/s^2": 0.5, "m/s^1.75": 0.05, "N": 10.0, "m/s": 0.01, "%": 0.5, "
 COUNT_FORMAT = ".0f"
 #: Where the table is written (beside the report: forksim compare's default --out).
 TABLE_STEM = "convergence"
+#: The files write_table writes.
+TABLE_FILES = (f"{TABLE_STEM}.md", f"{TABLE_STEM}.json")
 
 
 @dataclass(frozen=True)
@@ -176,13 +180,20 @@ def write_table(cs: Sequence[Check], out_dir: str | pathlib.Path, meta: Mapping[
     """Write convergence.md and convergence.json into out_dir; return their paths."""
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = {"markdown": out / f"{TABLE_STEM}.md", "json": out / f"{TABLE_STEM}.json"}
-    paths["markdown"].write_text(markdown(cs, meta), encoding="utf-8")
+    paths = {"markdown": out / TABLE_FILES[0], "json": out / TABLE_FILES[1]}
+    outputs.write_text(paths["markdown"], markdown(cs, meta))
     # one check per line: a table of ~1000 rows stays readable and diffs line by line
     head = json.dumps({"meta": dict(meta or {}), "summary": summary(cs)}, allow_nan=False)[:-1]
     rows = ",\n".join(json.dumps(c.to_dict(), allow_nan=False) for c in cs)
-    paths["json"].write_text(f'{head}, "checks": [\n{rows}\n]}}\n', encoding="utf-8")
+    outputs.write_text(paths["json"], f'{head}, "checks": [\n{rows}\n]}}\n')
     return {k: str(v) for k, v in paths.items()}
+
+
+def failing_metrics(table_summary: Mapping[str, Any] | None) -> set[tuple[str, str, str]]:
+    """(scenario, damper, metric) of every failure in a table's summary (read_summary's)."""
+    if not table_summary:
+        return set()
+    return {(f["scenario"], f["damper"], f["metric"]) for f in table_summary.get("failures", [])}
 
 
 def read_summary(out_dir: str | pathlib.Path) -> dict[str, Any] | None:

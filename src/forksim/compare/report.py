@@ -32,7 +32,7 @@ from forksim.compare import figures as F
 from forksim.compare.metrics import all_metrics, metric
 from forksim.compare.stats import Stat
 from forksim.compare.suite import SuiteResult
-from forksim.compare.convergence import ABS_FLOOR, read_summary as read_convergence
+from forksim.compare.convergence import ABS_FLOOR, REL_TOL, failing_metrics, read_summary as read_convergence
 from forksim.metrics.event_windows import EVENT_WINDOW_MAX_S
 from forksim.metrics.events import LOCKED_BAND_M, LOCKED_MIN_S
 from forksim.metrics.filters import PEAK_ACCEL_CFC
@@ -126,8 +126,20 @@ def _matrix_metrics(suite: SuiteResult) -> list[str]:
     return [m.key for m in all_metrics() if m.key in keys]
 
 
-def _matrix(suite: SuiteResult, subject: str, opponent: str) -> tuple[str, str]:
-    """One panel of the verdict matrix, as HTML and as Markdown."""
+#: The mark of a verdict that rests on a metric the convergence table fails (the step moves it).
+STEP_MARK = "\u2020"
+
+
+def step_sensitive(v: dict, moving: set[tuple[str, str, str]]) -> bool:
+    """Does verdict v rest on a metric that fails the convergence table (`failing_metrics`) for its
+    subject or its opponent on its scenario?"""
+    return any((v["scenario"], d, v["metric"]) in moving for d in (v["subject"], v["opponent"]))
+
+
+def _matrix(suite: SuiteResult, subject: str, opponent: str,
+            moving: set[tuple[str, str, str]] = frozenset()) -> tuple[str, str]:
+    """One panel of the verdict matrix, as HTML and as Markdown; a win or loss resting on a metric in
+    `moving` (the convergence table's failures) carries STEP_MARK."""
     keys = _matrix_metrics(suite)
     cells = {(v["scenario"], v["metric"]): v for v in suite.verdicts
              if v["subject"] == subject and v["opponent"] == opponent}
@@ -154,6 +166,8 @@ def _matrix(suite: SuiteResult, subject: str, opponent: str) -> tuple[str, str]:
             text = (effect_text(v["effect"], digits=0, sep="") if relative
                     else f"{better_sign * v['difference']['mean']:+.3g} {metric(k).unit}".strip())
             one = " one" if v["single_seed"] else ""
+            if v["verdict"] in ("win", "lose") and step_sensitive(v, moving):
+                text += f" {STEP_MARK}"
             if v["verdict"] in ("win", "lose"):
                 h.append(f'<td class="{v["verdict"]}{one}" style="background:{effect_colour(v["effect"])}">'
                          f'{html.escape(text)}</td>')
@@ -265,6 +279,10 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
          f"executor: {meta.get('executor', '?')} ({meta.get('workers', '?')} workers); "
          f"wall time: {meta.get('wall_s', float('nan')):.1f} s.")
 
+    conv = read_convergence(out)
+    moving = failing_metrics(conv)
+    marked = sum(v["verdict"] in ("win", "lose") and step_sensitive(v, moving) for v in suite.verdicts)
+
     # ---- 1. the verdict matrix -----------------------------------------------------------------
     if suite.verdicts:
         section("Verdicts at a glance")
@@ -279,9 +297,14 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
             for opp in D.opponents(subject, suite.dampers):
                 if not any(v["subject"] == subject and v["opponent"] == opp for v in suite.verdicts):
                     continue
-                hm, mm = _matrix(suite, subject, opp)
+                hm, mm = _matrix(suite, subject, opp, moving)
                 h.append(hm)
                 md.append(f"\n**{subject} vs {opp}** (+ better, - worse; blank: tie)\n\n{mm}\n")
+        if marked:
+            para(f"{STEP_MARK}: {marked} verdict(s) rest on a metric that moves more than "
+                 f"{100 * REL_TOL:g} % between the ride's 1 ms step and finer ones, for the subject or the "
+                 "opponent on that scenario (the convergence table beside this report): the step, not only "
+                 "the fork, sets part of that difference.")
 
     # ---- 2. one paragraph per scenario -----------------------------------------------------------
     if suite.verdicts:
@@ -405,19 +428,18 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
                 _num(a["independent"], "auto"), _num(a["tolerance"], "auto")] for r, a in bad])
 
     section("Convergence with the step")
-    conv = read_convergence(out)
     if conv is not None:
         linked(f"{conv['checked'] - conv['failed']} of {conv['checked']} metrics of the edge and drop scenarios "
                f"agree at the ride's 1 ms step with 0.5 ms and 0.25 ms within {100 * conv['rel_tol']:g} % (or "
                "their unit's floor near zero; counts equal).", "The table", "convergence.md",
                " (and convergence.json) lists each, failures first"
-               + (f"; failing: {', '.join(sorted({f['metric'] for f in conv['failures']}))}." if conv["failures"]
-                  else "."))
+               + (f"; failing: {', '.join(sorted({f['metric'] for f in conv['failures']}))}; "
+                  f"{marked} verdict(s) above rest on them ({STEP_MARK})." if conv["failures"] else "."))
     else:
-        para("No convergence table beside this report. The release's own is docs/convergence.md in forksim's "
-             "repository (its summary: docs/compare.md, \"Convergence with the step\"); in a checkout, "
-             f"python benchmarks/bench_convergence.py --out {out} rides the edge and drop scenarios at 1, 0.5 and "
-             "0.25 ms and writes it here (the benchmarks are not part of the installed package).")
+        para("No convergence table beside this report: forksim compare --convergence also rides the edge and "
+             "drop scenarios at 1, 0.5 and 0.25 ms, writes the table here and marks the verdicts that rest on "
+             "a metric the step moves. The release's own is docs/convergence.md in forksim's repository (its "
+             "summary: docs/compare.md, \"Convergence with the step\").")
 
     section("Method check: the Wk weighting")
     para("Accelerations are weighted with Wk (ISO 2631-1:1997 Annex A) by FFT with the exact analogue "
@@ -428,7 +450,8 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
         section("All verdicts")
         table(["subject", "scenario", "metric", "opponent", "verdict", "effect", "difference [95 % CI]"],
               [[v["subject"], v["scenario"], metric(v["metric"]).label, v["opponent"], (v["verdict"], v["verdict"]),
-                effect_text(v["effect"]),
+                effect_text(v["effect"]) + (f" {STEP_MARK}" if v["verdict"] in ("win", "lose")
+                                             and step_sensitive(v, moving) else ""),
                 _diff_text(v["difference"], metric(v["metric"]).fmt)]
                for v in suite.verdicts])
 
@@ -445,6 +468,10 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
     data = suite.to_dict()
     if sensitivity is not None:
         data["sensitivity"] = sensitivity.to_dict()
+    if conv is not None:
+        # the table beside the report, and on each verdict whether it rests on a metric failing it
+        data["convergence"] = conv
+        data["verdicts"] = [{**v, "step_sensitive": step_sensitive(v, moving)} for v in data["verdicts"]]
     outputs.write_text(paths["json"], json.dumps(jsonable(data), indent=1, allow_nan=False) + "\n")
     return paths
 
