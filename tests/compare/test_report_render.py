@@ -152,3 +152,36 @@ def test_json_is_strict_and_holds_the_statistics(rendered):
     assert data["dyno"][0]["points"][1]["compression_force_n"] == pytest.approx(800.0)
     assert data["subjects"] == ["auto", "auto-onset"]
     assert len(data["runs"]) == len(suite.runs)
+
+
+def test_the_report_reads_the_travel_rule_by_its_one_label(rendered):
+    from forksim.metrics.events import STILL_LABEL, STILL_MEANING
+
+    _, paths, _ = rendered
+    md = open(paths["markdown"], encoding="utf-8").read()
+    assert f"## How the peaks and the time {STILL_LABEL} are read" in md
+    assert f"'{STILL_LABEL}' means the fork did not move ({STILL_MEANING})" in md
+    assert "Locked out means" not in md and "time locked out" not in md
+
+
+def test_the_title_says_what_the_report_compares(rendered):
+    _, paths, _ = rendered
+    md = open(paths["markdown"], encoding="utf-8").read()
+    assert md.startswith("# forksim: auto and auto-onset against linear and auto-noqr\n")
+
+
+def test_a_report_without_a_subject_says_why_it_has_no_verdicts(tmp_path):
+    # a user's damper against linear: the verdicts are drawn for the auto family, which did not ride
+    full = _suite()
+    runs = [r for r in full.runs if r.damper in ("linear", "auto-noqr")]
+    suite = SuiteResult(full.scenarios, ["linear", "auto-noqr"], full.seeds, runs, full.dyno, full.meta)
+    assert suite.verdicts == []
+    paths = write_report(suite, tmp_path)
+    md = open(paths["markdown"], encoding="utf-8").read()
+    assert md.startswith("# forksim: linear and auto-noqr compared\n")
+    glance = md[md.index("## Verdicts at a glance"):]
+    glance = glance[:glance.index("\n## ", 5)]
+    assert "No verdicts: they are drawn for the subjects, the auto-tuning fork (auto, auto-onset" in glance
+    assert "this comparison rode none of them (dampers: linear, auto-noqr)" in glance
+    doc = open(paths["html"], encoding="utf-8").read()
+    assert "<title>forksim: linear and auto-noqr compared</title>" in doc and "No verdicts:" in doc

@@ -154,3 +154,11 @@ def test_the_other_built_in_dampers_share_one_table_that_holds_exactly_their_fie
             "t_ns", "t_s"}
     body = _section("/damper", *logged)
     assert _table_names(body) == set().union(*logged.values())
+
+
+def test_the_writer_example_s_bottom_out_is_the_rule_s_message():
+    """The Python API example's event is what the ride logs for a bottom-out of a 120 mm fork
+    (forksim.metrics.events.bottom_out_message), not a made-up threshold."""
+    example = _between(TEXT, "## Python API", "## Cost")
+    events = re.findall(r'w\.events\(\[\(t_ns, "([^"]+)", "([^"]+)", "([^"]+)"\)\]\)', example)
+    assert events == [(ev.BOTTOM_OUT, ev.bottom_out_message(0.12), ev.severity(ev.BOTTOM_OUT))]

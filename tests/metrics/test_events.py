@@ -252,3 +252,20 @@ def test_the_summary_reads_a_lockouts_valves_as_the_comparison_does():
     assert electronic["qr_open_fraction"] == pytest.approx(0.1)
     linear = summarize({**base, "/damper": {"t_s": t, "force_n": np.zeros(n)}}, {"travel_m": 0.12, "dt_s": DT})
     assert linear["lock_valve_fraction"] is None and linear["qr_open_fraction"] is None
+
+
+def test_valve_states_are_decided_by_name_not_by_values():
+    # a user's 0/1 field by another name is no flag; a flag or an opening is one whatever its values
+    rec = {"t_s": np.arange(3.0), "open": np.array([0.0, 1.0, 0.0]), "qr_open": np.array([0.0, 0.0, 0.0]),
+           "blowoff_open": np.array([0.0, 0.0, 0.0]), "force_n": np.array([0.0, 1.0, 0.0])}
+    assert ev.valve_states(rec) == (["qr_open"], ["blowoff_open"])
+    assert ev.valve_flag_fields(("force_n", "open", "qr_open", "locked_out")) == ("qr_open", "locked_out")
+    assert ev.EventDetector(0.12).valve_flags == ev.VALVE_FLAG_FIELDS   # the log's copies and events read them
+
+
+def test_a_bottom_out_event_says_the_rule():
+    x = np.array([0.03, 0.115, 0.03])
+    out = ev.detect({"/fork": {"travel_m": x, "t_s": np.arange(3.0)}, "/tire": {
+        "t_s": np.arange(3.0), "front_normal_n": np.ones(3), "rear_normal_n": np.ones(3)}}, 0.12)
+    assert [e.message for e in out] == [ev.bottom_out_message(0.12)]
+    assert f"within {ev.BOTTOM_OUT_WITHIN_M * 1e3:.0f} mm of full travel 120 mm" in out[0].message

@@ -114,3 +114,23 @@ def test_a_bad_measured_file_is_refused_before_any_plot_is_written(default_ride_
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "none.csv" in err[0]
     assert not plots.exists() or not any(plots.iterdir())
+
+
+def test_each_fork_is_read_with_its_own_full_travel(default_ride_log, tmp_path, capsys):
+    """--measured-stroke-mm is the measured fork's: the simulated 120 mm fork keeps its own travel.
+    The same trace, peaking at 119 mm, bottoms out (Sufni: deeper than full travel - 3 mm) in a
+    120 mm fork and not in a 130 mm one, and the figures say which travel each was read with."""
+    fs, f = 1000.0, 1.5
+    t = np.arange(int(20 * fs)) / fs
+    x = 62 + 57 * np.sin(2 * np.pi * f * t)
+    same = against.Trace(x, fs, "sim")
+    c = against.compare(same, against.Trace(x, fs, "meas"), max_travel_mm=130.0, simulated_travel_mm=120.0)
+    assert (c.simulated.max_travel_mm, c.measured.max_travel_mm) == (120.0, 130.0)
+    assert c.figures["bottom_outs_per_min"]["simulated"] > 0 == c.figures["bottom_outs_per_min"]["measured"]
+    assert c.simulated.travel_edges[-1] == 120.0 and c.measured.travel_edges[-1] == 130.0
+    assert "simulated fork's travel 120 mm, measured fork's stroke 130 mm" in against.lines(c)[0]
+    # through the command line: the log's fork is 120 mm
+    csv = tmp_path / "m.csv"
+    _write_csv(csv, t, 40 + 20 * np.sin(2 * np.pi * 1.7 * t))
+    res = _against_json(default_ride_log, csv, capsys, "--measured-stroke-mm", "130")
+    assert (res["simulated_travel_mm"], res["measured_stroke_mm"], res["full_travel_mm"]) == (120.0, 130.0, 130.0)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap.reader import make_reader
 
@@ -142,3 +144,83 @@ def test_layout_of_a_missing_log_is_one_line(tmp_path, capsys):
     assert cli(["replay", str(tmp_path / "none.mcap"), "--foxglove-layout", str(tmp_path / "l.json")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "none.mcap" in err[0]
+
+
+class _Blinking:
+    """A user's damper whose valve opens for one 1 ms step every 50 ms, logged as FLAG (0/1)."""
+
+    FLAG = "open"
+
+    def __init__(self):
+        self.state_names = ("force_n", self.FLAG)
+        self.n, self.v = 0, 0.0
+
+    def reset(self, travel_m):
+        self.n, self.v = 0, 0.0
+
+    def advance(self, dt_s, travel_m, rate_m_s):
+        self.n += 1
+        self.v = rate_m_s
+
+    def _open(self):
+        return self.n % 50 == 25
+
+    def force_n(self):
+        return 900.0 * self.v
+
+    def rate_sensitivity_n_s_m(self):
+        return 900.0
+
+    def state(self):
+        return np.array([self.force_n(), 1.0 if self._open() else 0.0])
+
+
+class UserOpenField(_Blinking):
+    FLAG = "open"
+
+
+class UserQrFlag(_Blinking):
+    FLAG = "qr_open"
+
+
+def _sample_values(path, topic, field):
+    """Every value of one field in a viewer copy, in order, decoded from the MCAP file."""
+    out = []
+    with open(path, "rb") as f:
+        from mcap_protobuf.decoder import DecoderFactory
+
+        for _, _, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=[topic]):
+            out.append(getattr(msg, field))
+    return np.array(out)
+
+
+def test_a_user_flag_is_a_state_panel_only_under_a_valve_flag_s_name(tmp_path):
+    """One rule (forksim.metrics.events.VALVE_FLAG_FIELDS) decides which damper fields are valve
+    flags, for the log's copies and the layout alike: a user's flag logged as `qr_open` has every
+    1 ms opening in /damper/samples and gets the state panel; the same flag logged as `open` is
+    sampled at 25 Hz, so it gets no state panel whose transitions it would lack."""
+    from forksim.log.format import CHANGES_KEY
+    from forksim.replay.layout import channels
+
+    for cls, panel in ((UserQrFlag, True), (UserOpenField, False)):
+        (tmp := tmp_path / cls.__name__).mkdir()
+        path = tmp / "ride.mcap"
+        run_ride(RideConfig(fork=f"test_layout:{cls.__name__}", terrain="flat", duration_s=1.0, planar=True),
+                 log_path=path, progress=False)
+        field = cls.FLAG
+        full = forksim.log.read(path).channels["/damper"][field]
+        openings = int(np.count_nonzero(np.diff(full) > 0))
+        assert openings >= 19                       # one every 50 ms over the second
+        copied = json.loads(channels(path)["/damper/samples"].metadata[CHANGES_KEY])
+        samples = _sample_values(path, "/damper/samples", field)
+        config = _layout(path, tmp)["configById"]
+        if panel:
+            assert copied == [field]
+            assert int(np.count_nonzero(np.diff(samples) > 0)) == openings   # every opening copied
+            states = [p["value"].split(".")[-1] for p in config["StateTransitions!valves"]["paths"]]
+            assert states == [field]
+        else:
+            assert copied == []
+            assert int(np.count_nonzero(np.diff(samples) > 0)) < openings    # 25 Hz misses most
+            assert "StateTransitions!valves" not in config
+            assert all(not p.endswith("." + field) for _, p in _message_paths({"configById": config}))

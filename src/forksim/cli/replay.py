@@ -242,7 +242,8 @@ def _comparison(log, args):
     t, x_mm, fs = sufni_ride.fork_trace(log)
     simulated = against.Trace(x_mm, fs, str(log.path))
     return against.compare(simulated, args.measured_trace, max_travel_mm=_measured_stroke_mm(log, args),
-                           split_mm_s=args.high_speed_split_mm_s)
+                           split_mm_s=args.high_speed_split_mm_s,
+                           simulated_travel_mm=sufni_ride.full_travel_m(log) * 1e3)
 
 
 def _measured_stroke_mm(log, args) -> float:

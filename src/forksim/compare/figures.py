@@ -91,6 +91,8 @@ def wk_figure():
 _TRACE_ROWS = (("travel_m", "travel, mm", 1e3), ("force_n", "fork force, N", 1.0),
                ("front_fn_n", "front normal force, N", 1.0),
                ("bar_accel_m_s2", "bar accel z - g, m/s^2 (CFC 60)", 1.0))
+#: The events figure's legend column, inches (chosen: fits "rear-down-step window" at 7 pt).
+EVENTS_LEGEND_IN = 1.5
 #: Shading of each event kind's window in the time histories (forksim.metrics.event_windows).
 _WINDOW_COLOURS = {"up-edge": "#1f77b4", "rear-hit": "#ff7f0e", "down-step": "#2ca02c", "landing": "#9467bd",
                    "rear-down-step": "#bbbbbb"}
@@ -104,31 +106,35 @@ def events_figure(scenario: str, runs_by_damper: dict[str, Any]):
         return None
     rows = [row for row in _TRACE_ROWS
             if any(row[0] in e for r in runs_by_damper.values() for e in r.events)]
-    fig, axes = plt.subplots(len(rows), n_ev, figsize=(4.2 * n_ev + 1, 2.1 * len(rows) + 0.6),
+    # the legend sits beside the panels, in a column of its own, so it covers no trace
+    fig, axes = plt.subplots(len(rows), n_ev, figsize=(4.2 * n_ev + 1 + EVENTS_LEGEND_IN, 2.1 * len(rows) + 0.6),
                              squeeze=False, sharex="col")
+    handles: dict[str, Any] = {}        # the dampers' lines, then the windows' shades
+    windows: dict[str, Any] = {}
     for i, (damper, run) in enumerate(runs_by_damper.items()):
         for j, ev in enumerate(run.events):
             for k, (key, label, scale) in enumerate(rows):
                 if key in ev:
-                    axes[k][j].plot(ev["t_s"], np.asarray(ev[key]) * scale, color=_colour(damper, i),
-                                    lw=1, label=damper)
+                    line, = axes[k][j].plot(ev["t_s"], np.asarray(ev[key]) * scale, color=_colour(damper, i),
+                                            lw=1, label=damper)
+                    handles.setdefault(damper, line)
                 axes[k][j].set_ylabel(label, fontsize=8)
                 axes[k][j].grid(alpha=0.3)
             if i == 0:      # the first damper's event windows, shaded in every row
-                spans = []
                 for kind, a, b in ev.get("windows", ()):
                     for k in range(len(rows)):
                         span = axes[k][j].axvspan(a, b, color=_WINDOW_COLOURS.get(kind, "#dddddd"), alpha=0.12,
                                                   lw=0, label=f"{kind} window")
-                    spans.append(span)
-                if spans:
-                    axes[-1][j].legend(handles=spans, fontsize=6, loc="lower right")
+                    windows.setdefault(f"{kind} window", span)
             axes[0][j].set_title(ev.get("label", f"event {j + 1}"), fontsize=9)
             axes[-1][j].set_xlabel("time from event, s")
-    axes[0][0].legend(fontsize=7)
     fig.suptitle(f"{scenario}: time histories around each event (seed {next(iter(runs_by_damper.values())).seed})",
                  fontsize=10)
-    fig.tight_layout()
+    width = fig.get_figwidth()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0 - EVENTS_LEGEND_IN / width, 1.0))
+    handles.update(windows)
+    fig.legend(list(handles.values()), list(handles), loc="upper left", fontsize=7, frameon=False,
+               bbox_to_anchor=(1.0 - EVENTS_LEGEND_IN / width, 0.95))
     return fig
 
 

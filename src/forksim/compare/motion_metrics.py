@@ -1,6 +1,7 @@
-"""What the fork's motion says (registered metrics): locked out, and ride height while pedalling.
+"""What the fork's motion says (registered metrics): time still, and ride height while pedalling.
 
-- `locked_pct`: the share of the window in which the fork was locked out, i.e. did not move
+- `locked_pct`: the share of the window in which the fork was still, i.e. did not move (labelled
+  by the rule's one label, forksim.metrics.events.STILL_RULE; the key is the format's, kept)
   (forksim.metrics.events.locked_fraction, the ride summary's figure: its travel within
   LOCKED_BAND_M over the past LOCKED_MIN_S, over the samples the rule can judge), for every
   fork alike, whatever its valves say. The valve states stay their own figures
@@ -43,7 +44,7 @@ def _pedal_sag_shift(w: Window):
 
 def register_metrics() -> None:
     """Add these metrics to the registry (forksim.compare.metrics calls it once, in its order)."""
-    register(Metric("locked_pct", "time locked out (fork did not move)", "%", None, _locked), after="airborne_s")
+    register(Metric("locked_pct", f"time {ev.STILL_RULE}", "%", None, _locked), after="airborne_s")
     register(Metric("pedal_travel_mm", "travel in use while pedalling (mean; more sits lower)", "mm", None, _pedal_travel),
              after="bob_mm")
     register(Metric("pedal_sag_shift_mm", "travel in use while pedalling less static sag (- sits higher)", "mm", None,

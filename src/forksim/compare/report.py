@@ -34,7 +34,7 @@ from forksim.compare.stats import Stat
 from forksim.compare.suite import SuiteResult
 from forksim.compare.convergence import ABS_FLOOR, REL_TOL, failing_metrics, read_summary as read_convergence
 from forksim.metrics.event_windows import EVENT_WINDOW_MAX_S
-from forksim.metrics.events import LOCKED_BAND_M, LOCKED_MIN_S
+from forksim.metrics.events import STILL_LABEL, STILL_MEANING
 from forksim.metrics.filters import PEAK_ACCEL_CFC
 from forksim.compare.verdicts import changed_between, effect_text, scenario_paragraph, verdict_counts
 
@@ -284,8 +284,10 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
     marked = sum(v["verdict"] in ("win", "lose") and step_sensitive(v, moving) for v in suite.verdicts)
 
     # ---- 1. the verdict matrix -----------------------------------------------------------------
-    if suite.verdicts:
-        section("Verdicts at a glance")
+    section("Verdicts at a glance")
+    if not suite.verdicts:
+        para(no_verdicts_text(suite))
+    else:
         para("Each panel: one subject against one opponent, scenarios by metrics. A cell is coloured where "
              "the 95 % Student-t interval of the paired per-seed difference excludes zero: green where the "
              "subject is better, red where it is worse, deeper with the size of the effect (the relative "
@@ -384,16 +386,16 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
     if meta.get("dyno_errors"):
         para("Dyno failed: " + "; ".join(f"{k}: {v}" for k, v in meta["dyno_errors"].items()))
 
-    section("How the peaks and the lock-out are read")
+    section(f"How the peaks and the time {STILL_LABEL} are read")
     para("Each terrain event is reported on its own, in a window fixed by rule (forksim.metrics.event_windows): "
          "up-edge and rear-hit from the wheel's axle one tyre radius short of the edge, down-step and landing "
          "from the tyre's touchdown after its flight; each window runs to the next event's opening, at most "
          f"{EVENT_WINDOW_MAX_S:g} s (shaded in the time histories). Accelerations are the vertical accelerations of "
          f"the ride's trajectory at the grip and the torso through the SAE J211-1 CFC {PEAK_ACCEL_CFC:g} filter, "
-         "gravity removed; the whole-ride handlebar peak is reported only where a course has no events. Locked out "
-         "means the fork did not move: its travel within "
-         f"{1e3 * LOCKED_BAND_M:g} mm over the past {1e3 * LOCKED_MIN_S:g} ms, for every fork alike; the valve "
-         "flags are their own rows. docs/compare.md has the reasons.")
+         "gravity removed; the whole-ride handlebar peak is reported only where a course has no events. "
+         f"'{STILL_LABEL}' means the fork did not move ({STILL_MEANING}), for every fork alike: a fork topped "
+         "out in the air, or a linear fork bobbing less than that, is still too; the valve flags, which say "
+         "whether a valve was shut, are their own rows. docs/compare.md has the reasons.")
 
     failed = [r for r in suite.runs if r.error is not None]
     for sc in suite.scenarios:
@@ -455,7 +457,7 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
                 _diff_text(v["difference"], metric(v["metric"]).fmt)]
                for v in suite.verdicts])
 
-    title = "forksim: passive, electronic and auto-tuning forks compared"
+    title = report_title(suite)
     doc = ("<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\">"
            f"<title>{html.escape(title)}</title><style>{_CSS}</style></head><body>"
            f"<h1>{html.escape(title)}</h1>" + "\n".join(h) +
@@ -474,6 +476,35 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
         data["verdicts"] = [{**v, "step_sensitive": step_sensitive(v, moving)} for v in data["verdicts"]]
     outputs.write_text(paths["json"], json.dumps(jsonable(data), indent=1, allow_nan=False) + "\n")
     return paths
+
+
+def report_title(suite: SuiteResult) -> str:
+    """The report's title, for what it compares: its subjects against the dampers they are judged
+    against, or, with no subject among the dampers, the dampers themselves."""
+    def listed(names) -> str:
+        names = list(names)
+        return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+    subjects = list(suite.subjects)
+    others = [d for d in suite.dampers if d not in subjects]
+    if subjects and others:
+        return f"forksim: {listed(subjects)} against {listed(others)}"
+    return f"forksim: {listed(suite.dampers)} compared" if suite.dampers else "forksim: no dampers compared"
+
+
+def no_verdicts_text(suite: SuiteResult) -> str:
+    """Why a report has no verdict matrix, said where the matrix would be."""
+    rode = ", ".join(suite.dampers) or "none"
+    if not suite.subjects:
+        return (f"No verdicts: they are drawn for the subjects, the auto-tuning fork ({', '.join(D.SUBJECTS)}, "
+                f"and their tuned sets), against every other damper that rode; this comparison rode none of "
+                f"them (dampers: {rode}). Add --damper auto to judge it against these; the tables below give "
+                "each damper's metrics side by side, unjudged.")
+    if len(suite.dampers) == len(suite.subjects):
+        return (f"No verdicts: the subjects ({', '.join(suite.subjects)}) rode with no other damper to be "
+                "judged against (a subject is not judged against another subject).")
+    return ("No verdicts: no subject and opponent had a metric in common on a scenario that rode without "
+            "failing (see the failed rides below).")
 
 
 def _diff_text(d: dict, fmt: str) -> str:

@@ -253,7 +253,9 @@ class RideLogWriter:
                     summed_fields: Sequence[str] = ()) -> int:
         """Register a telemetry channel: `topic` (Block messages, every sample) and `topic/samples`
         (one message per sample at sample_rate_hz, plus every sample where a change_fields value
-        changes: valve flags that toggle for milliseconds). schema_stem names the message types
+        changes: valve flags that toggle for milliseconds; the ride passes its damper's, the fields
+        forksim.metrics.events.VALVE_FLAG_FIELDS names, and the viewers show as state transitions
+        only the fields the channel metadata lists here). schema_stem names the message types
         (default: from the topic). window_steps > 1: each sample the caller writes covers that many
         steps, `summed_fields` summed over them (recorded in the channel metadata, for readers).
         Returns the handle for write_block()."""

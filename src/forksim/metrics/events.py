@@ -15,13 +15,20 @@ Rules (the physics behind them, `docs/compare.md`):
   non-zero only while the local deflection at the deepest terrain point exceeds the rim-strike
   clearance, forksim.bike.tire, is > 0); one event per contiguous strike, per wheel, at its start.
 - lockout / QR: the damper's logged 0/1 valve flags (`locked_out`, `qr_open`) change state.
-- locked out (the fork did not move), for every fork alike: its travel has stayed within a band
-  of `LOCKED_BAND_M` over the past `LOCKED_MIN_S` (`locked_out`): its mean rate over any part of
-  that time under `LOCKED_RATE_M_S`. This, not a valve flag, is what "locked" means in the
-  summary, the comparison and the plots; the valve flags stay their own figures (a valve can be
-  shut while the fork still moves through its bleed or blow-off). The first `LOCKED_MIN_S` of a
-  record has no whole window behind it and is not judged; the summary's share
-  (`locked_fraction`) is of the samples that are.
+- still (the fork did not move), for every fork alike: its travel has stayed within a band of
+  `LOCKED_BAND_M` over the past `LOCKED_MIN_S` (`locked_out`): its mean rate over any part of
+  that time under `LOCKED_RATE_M_S`. A fork is still when it is locked out, and as much when its
+  seals' friction holds it, when a linear fork bobs under 1.5 mm, or when it hangs topped out in
+  the air, so the rule has one human label, `STILL_LABEL` with `STILL_MEANING`, used by the
+  summary, the plots and their legends, the comparison's metric and its report; the code's and
+  the formats' names (`locked_out`, `locked_fraction`, `locked_pct`) are the rule's, kept as they
+  were. The valve flags stay their own figures (a valve can be shut while the fork still moves
+  through its bleed or blow-off). The first `LOCKED_MIN_S` of a record has no whole window behind
+  it and is not judged; the summary's share (`locked_fraction`) is of the samples that are.
+- valve flags and openings, by name (`VALVE_FLAG_FIELDS`, `VALVE_OPENING_FIELDS`): the damper
+  fields the ride's log copies on every change, the viewers show as state transitions, and the
+  events and the summary read. A user's damper takes part by logging its flag under one of these
+  names; any other 0/1 field is an ordinary state, sampled at its channel's rate.
 - diverged, end of course, interrupted: how a ride ended, stamped when it did.
 
 `EventDetector` applies the rules to rows as a ride produces them, carrying its state from one
@@ -84,6 +91,13 @@ LOCKED_MIN_S = 0.150
 #: The band the travel stays within: LOCKED_RATE_M_S over LOCKED_MIN_S, 1.5 mm (the travel's
 #: range, max - min, over the window).
 LOCKED_BAND_M = LOCKED_RATE_M_S * LOCKED_MIN_S
+#: The rule's one human label (the module docstring: "locked out" would misname a bobbing or
+#: friction-held fork) and what it means, in the rule's own numbers, for every text that shows it.
+STILL_LABEL = "still"
+STILL_MEANING = (f"moved under {LOCKED_BAND_M * 1e3:g} mm in {LOCKED_MIN_S * 1e3:.0f} ms: "
+                 f"held by friction or a firm setup, or locked out")
+#: The label with its rule, for a legend or a table row that has no room for STILL_MEANING's why.
+STILL_RULE = f"{STILL_LABEL} (moved under {LOCKED_BAND_M * 1e3:g} mm in {LOCKED_MIN_S * 1e3:.0f} ms)"
 
 
 @dataclass(frozen=True)
@@ -151,26 +165,33 @@ def flag(values) -> np.ndarray:
     return np.asarray(values) > FLAG_ON
 
 
-#: The built-in dampers' logged valve states: the auto dampers' and the electronic lockout's
-#: flags (0/1) and the lockout's blow-off, which logs its opening in [0, 1] (it opens over a
-#: force band, forksim.damper.passive.lockout_flow).
-VALVE_STATE_FIELDS = ("locked_out", "qr_open", "blowoff_open")
+#: The valve flags (0/1) a damper logs, by name: a lockout valve shut (the auto dampers' and the
+#: electronic lockout's `locked_out`), a quick-release valve open (the auto dampers' `qr_open`).
+#: The one rule of which damper fields are flags: the ride's log copies each of their changes to
+#: the viewer channel (forksim.log.writer's change_fields), the viewers show them as state
+#: transitions, the events and the summary read them. A user's damper logs its flag under one of
+#: these names to take part (docs/fork.md); a 0/1 field by any other name is sampled at the
+#: channel's rate like any state, so it is not offered as a state panel whose transitions it lacks.
+VALVE_FLAG_FIELDS = ("locked_out", "qr_open")
+#: The valve openings in [0, 1] a damper logs: the lockouts' blow-off (it opens over a force band,
+#: forksim.damper.passive.lockout_flow), plotted, not shown as a state.
+VALVE_OPENING_FIELDS = ("blowoff_open",)
+#: Every logged valve state.
+VALVE_STATE_FIELDS = VALVE_FLAG_FIELDS + VALVE_OPENING_FIELDS
+
+
+def valve_flag_fields(names) -> tuple[str, ...]:
+    """The valve flags (VALVE_FLAG_FIELDS) among a damper's state names, in the names' order: the
+    fields a ride's log copies on every change."""
+    return tuple(n for n in names if n in VALVE_FLAG_FIELDS)
 
 
 def valve_states(damper) -> tuple[list[str], list[str]]:
     """A /damper record's valve states, for the viewers (the Foxglove layout, the video overlay):
-    (flags: fields whose every value is 0 or 1, a user damper's too; openings: the
-    VALVE_STATE_FIELDS that take values between, each in [0, 1])."""
-    flags, openings = [], []
-    for k, v in damper.items():
-        v = np.asarray(v)
-        if k in ("t_s", "t_ns") or not v.size:
-            continue
-        if np.all((v == 0.0) | (v == 1.0)):
-            flags.append(k)
-        elif k in VALVE_STATE_FIELDS:
-            openings.append(k)
-    return flags, openings
+    (flags: its VALVE_FLAG_FIELDS, openings: its VALVE_OPENING_FIELDS), the fields it has samples
+    of, in its order."""
+    have = [k for k, v in damper.items() if np.asarray(v).size]
+    return ([k for k in have if k in VALVE_FLAG_FIELDS], [k for k in have if k in VALVE_OPENING_FIELDS])
 
 
 def open_valve_field(damper) -> str | None:
@@ -291,7 +312,7 @@ class EventDetector:
     come out in time order. finish(): the rest.
     """
 
-    def __init__(self, travel_max_m: float, valve_flags: tuple[str, ...] = ("locked_out", "qr_open")):
+    def __init__(self, travel_max_m: float, valve_flags: tuple[str, ...] = VALVE_FLAG_FIELDS):
         self.travel_max_m = float(travel_max_m)
         self.valve_flags = tuple(valve_flags)
         self._bottom = 0            # 1 while at the end stop (not re-armed)
@@ -314,8 +335,7 @@ class EventDetector:
         full = self.travel_max_m
         starts, self._bottom = _hysteresis_entries(x >= full - BOTTOM_OUT_WITHIN_M, x <= full - REARM_M,
                                                    self._bottom)
-        new += [Event(float(tf[i]), BOTTOM_OUT, f"fork within {BOTTOM_OUT_WITHIN_M * 1e3:.0f} mm of full "
-                      f"travel {full * 1e3:.0f} mm") for i in starts]
+        new += [Event(float(tf[i]), BOTTOM_OUT, bottom_out_message(full)) for i in starts]
         starts, self._top = _hysteresis_entries(x <= TOP_OUT_WITHIN_M, x >= REARM_M, self._top)
         new += [Event(float(tf[i]), TOP_OUT, "fork fully extended") for i in starts]
         td = np.asarray(damper.get("t_s", ()), float)
@@ -391,6 +411,11 @@ class EventDetector:
         out = self._held + (self._close_flight() if self._air_t0 is not None else [])
         self._held = []
         return sorted(out, key=lambda e: e.t_s)
+
+
+def bottom_out_message(travel_max_m: float) -> str:
+    """A bottom-out event's message, for a fork of travel_max_m: the rule in its numbers."""
+    return f"fork within {BOTTOM_OUT_WITHIN_M * 1e3:.0f} mm of full travel {travel_max_m * 1e3:.0f} mm"
 
 
 def _valve_event(name: str, t_s: float, on: bool) -> Event:

@@ -16,12 +16,11 @@ from forksim.metrics import measures
 
 #: The labels a rider reads the summary's fork figures by (the ride's and replay's summary).
 #: `locked_fraction` is the travel rule (forksim.metrics.events.locked_out), whatever the valves
-#: say: a coil fork held by its seals' friction reads "still" as a locked one does. The open-valve
-#: figure is labelled by the valve the damper logged: the auto dampers' QR valve, or the lockouts'
-#: blow-off (which plays its part, events.valve_flags).
-STILL_LABEL = "still"
-STILL_MEANING = (f"moved under {ev.LOCKED_BAND_M * 1e3:g} mm in {ev.LOCKED_MIN_S * 1e3:.0f} ms: "
-                 f"held by friction or a firm setup, or locked out")
+#: say, under the rule's one label (events.STILL_LABEL, defined beside the rule): a coil fork held
+#: by its seals' friction reads "still" as a locked one does. The open-valve figure is labelled by
+#: the valve the damper logged: the auto dampers' QR valve, or the lockouts' blow-off (which plays
+#: its part, events.valve_flags).
+STILL_LABEL, STILL_MEANING = ev.STILL_LABEL, ev.STILL_MEANING
 LOCK_VALVE_LABEL = "lockout valve"
 OPEN_VALVE_LABELS = {"qr_open": "QR valve open", "blowoff_open": "blow-off open"}
 

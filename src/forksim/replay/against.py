@@ -4,8 +4,9 @@ The measured fork travel is an SST v3 file of Sufni's DAQ (counts, turned into a
 the linear sensor's length and resolution given on the command line) or a CSV of time [s] and fork
 travel [mm]. Both traces are brought to one sample rate (the lower of the two: no bandwidth is
 invented; the faster one is low-pass filtered and decimated by scipy's polyphase resampler), read
-by Sufni's rules (`forksim.replay.sufni`) with the same full travel, and compared: median and 95th
-percentile travel, share of high-speed compression, bottom-outs per minute.
+by Sufni's rules (`forksim.replay.sufni`), each with its own fork's full travel (the simulated
+fork's, the log's; the measured fork's stroke), and compared: median and 95th percentile travel,
+share of high-speed compression, bottom-outs per minute (each fork's by its own end).
 """
 
 from __future__ import annotations
@@ -179,10 +180,16 @@ def figures(a: sufni.SufniAnalysis) -> dict:
 
 
 def compare(simulated: Trace, measured: Trace, *, max_travel_mm: float,
-            split_mm_s: float = sufni.HIGH_SPEED_SPLIT_MM_S) -> Comparison:
-    """Both traces at the lower of their rates, read by Sufni's rules with one full travel."""
+            split_mm_s: float = sufni.HIGH_SPEED_SPLIT_MM_S,
+            simulated_travel_mm: float | None = None) -> Comparison:
+    """Both traces at the lower of their rates, read by Sufni's rules, the measured one with its
+    fork's stroke max_travel_mm, the simulated one with its fork's travel simulated_travel_mm (None:
+    max_travel_mm, one fork's travel for both)."""
     if not (math.isfinite(max_travel_mm) and max_travel_mm > 0):
         raise ParameterError(f"measured fork stroke must be > 0 mm, got {max_travel_mm}")
+    sim_travel_mm = max_travel_mm if simulated_travel_mm is None else simulated_travel_mm
+    if not (math.isfinite(sim_travel_mm) and sim_travel_mm > 0):
+        raise ParameterError(f"simulated fork travel must be > 0 mm, got {sim_travel_mm}")
     fs = min(simulated.fs_hz, measured.fs_hz)
     sim, meas = resample(simulated, fs), resample(measured, fs)
     for name, given, got in (("the simulated ride", simulated, sim), ("the measured trace", measured, meas)):
@@ -193,7 +200,7 @@ def compare(simulated: Trace, measured: Trace, *, max_travel_mm: float,
                 f"compared at the lower rate, {fs:g} Hz, where {name}'s {given.duration_s:g} s is "
                 f"{got.travel_mm.size} samples, and Sufni's velocity needs at least {sufni.SG_MIN_WINDOW} "
                 f"(give a trace sampled at {need_hz:.3g} Hz or faster)")
-    a = sufni.analyse(sim.travel_mm, fs, max_travel_mm, split_mm_s=split_mm_s)
+    a = sufni.analyse(sim.travel_mm, fs, sim_travel_mm, split_mm_s=split_mm_s)
     b = sufni.analyse(meas.travel_mm, fs, max_travel_mm, split_mm_s=split_mm_s)
     edges = sufni.velocity_edges(np.concatenate([a.velocity_mm_s, b.velocity_mm_s]))
     fa, fb = figures(a), figures(b)
@@ -208,14 +215,23 @@ def compare(simulated: Trace, measured: Trace, *, max_travel_mm: float,
 
 def as_json(c: Comparison) -> dict:
     return {"measured": c.measured_source, "sample_rate_hz": c.fs_hz,
-            "full_travel_mm": c.simulated.max_travel_mm, "high_speed_split_mm_s": c.simulated.split_mm_s,
+            # full_travel_mm: the measured fork's stroke, as before each fork was read by its own
+            "full_travel_mm": c.measured.max_travel_mm, "simulated_travel_mm": c.simulated.max_travel_mm,
+            "measured_stroke_mm": c.measured.max_travel_mm, "high_speed_split_mm_s": c.simulated.split_mm_s,
             "simulated_s": c.simulated.travel_mm.size / c.fs_hz, "measured_s": c.measured.travel_mm.size / c.fs_hz,
             **c.figures}
 
 
+def travels_text(c: Comparison) -> str:
+    """The full travels the two traces were read with, in words."""
+    sim, meas = c.simulated.max_travel_mm, c.measured.max_travel_mm
+    if sim == meas:
+        return f"full travel {sim:g} mm (both forks)"
+    return f"simulated fork's travel {sim:g} mm, measured fork's stroke {meas:g} mm"
+
+
 def lines(c: Comparison) -> list[str]:
-    out = [f"against {c.measured_source}, both at {c.fs_hz:g} Hz, Sufni's rules, full travel "
-           f"{c.simulated.max_travel_mm:g} mm:",
+    out = [f"against {c.measured_source}, both at {c.fs_hz:g} Hz, Sufni's rules, {travels_text(c)}:",
            f"  {'':<28}{'simulated':>11}{'measured':>11}{'meas - sim':>12}"]
     labels = {"median_travel_mm": "median travel [mm]", "p95_travel_mm": "95th percentile travel [mm]",
               "high_speed_compression_pct": "high-speed compression [%]",

@@ -3,9 +3,12 @@
 Everything the layout names is read from that log: topics, schema names and protobuf field
 names from the MCAP summary (channels, their metadata, the schemas' FileDescriptorSets), the
 3D panel's frames from the child frames of `/tf`, and the valve states from the damper's logged
-ones (forksim.metrics.events.valve_states): its 0/1 flags as state transitions, a valve's opening
-in [0, 1] as a plot (so a linear damper gets neither, the auto-tuning damper its lockout and QR
-flags, the lockout damper its blow-off's opening).
+ones (forksim.metrics.events.valve_states, by name): its valve flags as state transitions, where
+the log copied each of their changes (the channel's `forksim.change_fields`: a 1 ms transition
+sampled at 25 Hz would show as none, or as one of the wrong length), a valve's opening in [0, 1]
+as a plot (so a linear damper gets neither, the auto-tuning damper its lockout and QR flags, the
+lockout damper its blow-off's opening, and a user's damper with a 0/1 field by another name no
+state panel: the rule's names are how it gets one).
 
 The file is the layout JSON Foxglove imports (Layouts -> Import from file) and exports: panel
 configs by id (`"<PanelType>!<id>"`: `3D`, `Plot`, `StateTransitions`, `RosOut` for the Log
@@ -21,8 +24,8 @@ from dataclasses import dataclass
 
 from forksim import outputs
 from forksim.errors import LogError
-from forksim.log.format import (EVENTS_TOPIC, FIELDS_KEY, LAYOUT_KEY, RATE_KEY, SCENE_TOPIC, SOURCE_KEY,
-                                TF_TOPIC)
+from forksim.log.format import (CHANGES_KEY, EVENTS_TOPIC, FIELDS_KEY, LAYOUT_KEY, RATE_KEY, SCENE_TOPIC,
+                                SOURCE_KEY, TF_TOPIC)
 from forksim.metrics.events import valve_states
 
 FORK_TOPIC = "/fork"
@@ -176,6 +179,10 @@ def foxglove_layout(log, chans: dict[str, Channel] | None = None) -> dict:
     if damper is not None and DAMPER_TOPIC in log.channels:
         dpaths = field_paths(damper)
         flags, openings = (tuple(f for f in got if f in dpaths) for got in valve_states(log.channels[DAMPER_TOPIC]))
+        copied = set(json.loads(damper.metadata.get(CHANGES_KEY, "[]")))
+        # a flag whose changes the log did not copy is plotted at its rate, not shown as transitions
+        openings += tuple(f for f in flags if f not in copied)
+        flags = tuple(f for f in flags if f in copied)
         if flags:
             config["StateTransitions!valves"] = {
                 "foxglovePanelTitle": "Damper valve states" + _rate(damper),

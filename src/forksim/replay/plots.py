@@ -6,8 +6,8 @@ forksim's own four, from the fork's logged travel and shaft velocity at the phys
 - shaft-velocity histogram split into compression (v > 0) and rebound (v < 0), the low/high-speed
   boundary marked (`forksim.replay.sufni.HIGH_SPEED_SPLIT_MM_S`, 350 mm/s unless given) and the
   time share of each of the four zones;
-- travel and velocity traces against time, the spans in which the fork was locked out (did not
-  move: `forksim.metrics.events.locked_out`) shaded;
+- travel and velocity traces against time, the spans in which the fork was still (did not move:
+  `forksim.metrics.events.locked_out`, labelled `STILL_RULE`) shaded;
 - amplitude spectrum (FFT) of travel: Hann window, mean removed, mm.
 
 Beside them, the same ride read by Sufni's rules (`forksim.replay.sufni`): its travel and velocity
@@ -31,6 +31,9 @@ FILES = ("travel_histogram.png", "velocity_histogram.png", "traces.png", "travel
 SUFNI_FILES = ("sufni_travel_histogram.png", "sufni_velocity_histogram.png", "sufni_spectrum.png",
                "sufni_events.png")
 AGAINST_FILE = "against.png"
+#: The events figure's travel axis runs to this multiple of full travel (chosen: two lines of
+#: counts fit above the full-travel line at the figure's size).
+SUFNI_EVENTS_HEADROOM = 1.3
 DPI = 110
 
 
@@ -125,17 +128,7 @@ def plot_telemetry(channels: dict, out_dir, *, topic: str | None = None, travel_
     fig.tight_layout()
     outputs.save_figure(fig, paths[1], dpi=DPI)
 
-    fig = _figure(figsize=(10, 5.5))
-    a1, a2 = fig.subplots(2, 1, sharex=True)
-    a1.plot(t, x_mm, lw=0.7)
-    _shade_locked(a1, t, x)
-    a1.set(ylabel="travel [mm]", title=f"Fork traces{suffix}")
-    a2.plot(t, v_mm, lw=0.5, color="tab:purple")
-    for s in (-split_mm, split_mm):
-        a2.axhline(s, color="k", ls="--", lw=0.8)
-    a2.set(xlabel="time [s]", ylabel="shaft velocity [mm/s]")
-    fig.tight_layout()
-    outputs.save_figure(fig, paths[2], dpi=DPI)
+    outputs.save_figure(traces_figure(t, x, v, split_m_s=split_m_s, title=title), paths[2], dpi=DPI)
 
     f, amp = travel_spectrum(t, x)
     fig = _figure(figsize=(7, 4))
@@ -148,9 +141,30 @@ def plot_telemetry(channels: dict, out_dir, *, topic: str | None = None, travel_
     return paths
 
 
+def traces_figure(t_s, travel_m, rate_m_s, *, split_m_s: float = HIGH_SPEED_SPLIT_M_S, title: str = ""):
+    """traces.png: travel with the spans the fork was still shaded, and shaft velocity with the
+    low/high-speed split; every line and shade in a legend."""
+    t = np.asarray(t_s, dtype=np.float64)
+    x = np.asarray(travel_m, dtype=np.float64)
+    split_mm = split_m_s * 1e3
+    fig = _figure(figsize=(10, 5.5))
+    a1, a2 = fig.subplots(2, 1, sharex=True)
+    a1.plot(t, x * 1e3, lw=0.7)
+    _shade_locked(a1, t, x)
+    a1.set(ylabel="travel [mm]", title=f"Fork traces{' -- ' + title if title else ''}")
+    a2.plot(t, np.asarray(rate_m_s, dtype=np.float64) * 1e3, lw=0.5, color="tab:purple")
+    for k, s in enumerate((-split_mm, split_mm)):
+        a2.axhline(s, color="k", ls="--", lw=0.8,
+                   label=f"low/high-speed split +/-{split_mm:.0f} mm/s" if k == 0 else None)
+    a2.legend(loc="upper right", fontsize=8)
+    a2.set(xlabel="time [s]", ylabel="shaft velocity [mm/s]")
+    fig.tight_layout()
+    return fig
+
+
 def locked_spans(t_s, travel_m) -> list[tuple[float, float]]:
-    """(start, end) times of the spans in which the fork was locked out (did not move, by the one
-    rule, forksim.metrics.events.locked_out)."""
+    """(start, end) times of the spans in which the fork was still (did not move, by the one rule,
+    forksim.metrics.events.locked_out)."""
     from forksim.metrics.events import locked_out
 
     t = np.asarray(t_s, dtype=np.float64)
@@ -160,13 +174,11 @@ def locked_spans(t_s, travel_m) -> list[tuple[float, float]]:
 
 
 def _shade_locked(ax, t, travel_m) -> None:
-    from forksim.metrics.events import LOCKED_BAND_M, LOCKED_MIN_S
+    from forksim.metrics.events import STILL_RULE
 
     spans = locked_spans(t, travel_m)
     for k, (a, b) in enumerate(spans):
-        ax.axvspan(a, b, color="tab:grey", alpha=0.2, lw=0,
-                   label=(f"locked out (moved < {LOCKED_BAND_M * 1e3:g} mm in {LOCKED_MIN_S * 1e3:.0f} ms)"
-                          if k == 0 else None))
+        ax.axvspan(a, b, color="tab:grey", alpha=0.2, lw=0, label=STILL_RULE if k == 0 else None)
     if spans:
         ax.legend(loc="upper right", fontsize=8)
 
@@ -247,9 +259,10 @@ def plot_sufni(analysis, agreement: dict, t_s, out_dir, *, title: str = "") -> l
     if len(fb):
         ax.plot(fb, np.full(len(fb), a.max_travel_mm), "x", color="tab:blue", ms=9, mew=2,
                 label="bottom-out (forksim)")
-    ax.axhline(a.max_travel_mm, color="k", ls="--", lw=0.8)
+    ax.axhline(a.max_travel_mm, color="k", ls="--", lw=0.8, label=f"full travel {a.max_travel_mm:g} mm")
     air, bo = agreement["airtime"], agreement["bottom_outs"]
-    ax.set(xlabel="time [s]", ylabel="travel [mm]", ylim=(0, a.max_travel_mm * 1.05),
+    # headroom above full travel for the counts, so their text crosses no line
+    ax.set(xlabel="time [s]", ylabel="travel [mm]", ylim=(0, a.max_travel_mm * SUFNI_EVENTS_HEADROOM),
            title=f"Sufni's airtimes and bottom-outs beside forksim's{suffix}")
     ax.text(0.01, 0.97, f"airtime: forksim {air.get('forksim_s') or 0:.2f} s in {air.get('forksim_count') or 0}, "
             f"Sufni {air['sufni_s']:.2f} s in {air['sufni_count']}\n"
@@ -264,19 +277,24 @@ def plot_sufni(analysis, agreement: dict, t_s, out_dir, *, title: str = "") -> l
 def plot_against(comparison, out_path, *, title: str = "") -> pathlib.Path:
     """Simulated and measured side by side: travel and velocity histograms, spectra, the figures."""
     from forksim.replay import sufni as S
+    from forksim.replay.against import travels_text
 
     c = comparison
     out = pathlib.Path(out_path)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig = _figure(figsize=(12, 8))
     (a1, a2), (a3, a4) = fig.subplots(2, 2)
-    w = np.diff(c.simulated.travel_edges)
-    a1.bar(c.simulated.travel_edges[:-1], c.simulated.travel_pct, width=w * 0.45, align="edge",
-           color="tab:blue", label="simulated")
-    a1.bar(c.measured.travel_edges[:-1] + w * 0.5, c.measured.travel_pct, width=w * 0.45, align="edge",
-           color="tab:orange", label="measured")
-    a1.set(xlabel="fork travel [mm]", ylabel="stroke samples [%]", title="Travel histograms (Sufni)")
-    a1.legend()
+    # each trace's bins span its own fork's full travel (forksim.replay.against.compare)
+    for a, color, label, offset in ((c.simulated, "tab:blue", "simulated", 0.0),
+                                    (c.measured, "tab:orange", "measured", 0.5)):
+        w = np.diff(a.travel_edges)
+        a1.bar(a.travel_edges[:-1] + w * offset, a.travel_pct, width=w * 0.45, align="edge", color=color,
+               label=label)
+        a1.axvline(a.max_travel_mm, color=color, ls="--", lw=1,
+                   label=f"{label} full travel {a.max_travel_mm:g} mm")
+    a1.set(xlabel="fork travel [mm]", ylabel="stroke samples [%]", title="Travel histograms (Sufni)",
+           xlim=(0.0, 1.02 * max(c.simulated.max_travel_mm, c.measured.max_travel_mm)))
+    a1.legend(fontsize=8)
     e = c.velocity_edges
     wv = np.diff(e)
     a2.bar(e[:-1], c.simulated_velocity_pct, width=wv * 0.45, align="edge", color="tab:blue", label="simulated")
@@ -299,12 +317,17 @@ def plot_against(comparison, out_path, *, title: str = "") -> pathlib.Path:
               "bottom_outs_per_min": "bottom-outs / min"}
     rows = [[labels[k], f"{f['simulated']:.2f}", f"{f['measured']:.2f}", f"{f['difference']:+.2f}"]
             for k, f in c.figures.items()]
-    table = a4.table(cellText=rows, colLabels=["", "simulated", "measured", "meas - sim"], loc="center")
+    # the row labels' column as wide as the three figures' together, so the labels stay inside it
+    table = a4.table(cellText=rows, colLabels=["", "simulated", "measured", "meas - sim"], loc="center",
+                     colWidths=[0.40, 0.20, 0.20, 0.20], cellLoc="right")
     table.auto_set_font_size(False)
     table.set_fontsize(10)
     table.scale(1.0, 1.8)
-    a4.set_title(f"both at {c.fs_hz:g} Hz, full travel {c.simulated.max_travel_mm:g} mm, "
-                 f"split {c.simulated.split_mm_s:g} mm/s")
+    for (row, col), cell in table.get_celld().items():
+        if col == 0:
+            cell.set_text_props(ha="left")
+            cell.PAD = 0.03
+    a4.set_title(f"both at {c.fs_hz:g} Hz, split {c.simulated.split_mm_s:g} mm/s\n{travels_text(c)}", fontsize=10)
     fig.suptitle(f"Simulated against measured{' -- ' + title if title else ''}\nmeasured: {c.measured_source}",
                  fontsize=10)
     fig.tight_layout()
