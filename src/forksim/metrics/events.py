@@ -76,7 +76,7 @@ AIRTIME_MIN_S = 0.02
 RIM_WHEELS = ("front", "rear")
 #: A valve flag is logged as 0 or 1; above this it is set.
 FLAG_ON = 0.5
-#: Locked out: the fork's travel moved less than this mean rate over LOCKED_MIN_S, chosen: 10 mm/s.
+#: Still: the fork's travel moved less than this mean rate over LOCKED_MIN_S, chosen: 10 mm/s.
 #: The open passive forks bob at 50-100 mm/s peak while pedalling (docs/compare.md); the fork's
 #: velocity on flat ground is 0.012 mm/s RMS at steady drive, 0.19 mm/s at 85 rpm (README). Half of it (a 0.75 mm band)
 #: no longer converges with the step: a passive fork settling after a hit creeps at a few mm/s.
@@ -217,7 +217,7 @@ def valve_flags(damper) -> tuple[np.ndarray | None, np.ndarray | None]:
 
 
 def locked_out(t_s, travel_m) -> np.ndarray:
-    """Per sample: the fork is locked out, i.e. has not moved: its travel's range (max - min) over
+    """Per sample: the fork is still (STILL_LABEL), i.e. has not moved: its travel's range (max - min) over
     the past LOCKED_MIN_S (the samples from t - LOCKED_MIN_S to t) is under LOCKED_BAND_M, whatever
     its valves say. The first LOCKED_MIN_S of the record, with no whole window behind it, is not.
 
@@ -255,8 +255,8 @@ def judged(t_s) -> np.ndarray:
 
 
 def locked_fraction(t_s, travel_m) -> float | None:
-    """The share of the samples `locked_out` judges (`judged`) in which the fork was locked out:
-    the ride summary's "locked out". A fork that never moved reads 1 whatever the ride's length
+    """The share of the samples `locked_out` judges (`judged`) in which the fork was still: the
+    ride summary's "still" (STILL_LABEL). A fork that never moved reads 1 whatever the ride's length
     (over all samples a 3 s rigid ride read 0.95: its first LOCKED_MIN_S cannot count). None for a
     record shorter than LOCKED_MIN_S, where no sample is judged."""
     n = int(np.count_nonzero(judged(t_s)))
