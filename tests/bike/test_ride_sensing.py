@@ -81,3 +81,42 @@ def test_a_sensing_damper_reads_the_axle_acceleration():
     quiet = np.abs(a_fd) < 1.0
     assert quiet.sum() > 200 and np.median(np.abs(a_s[quiet])) < 0.5
     assert pytest.approx(0.0, abs=0.5) == np.median(a_s)
+
+
+class SwitchingDamper(LinearDamper):
+    """Linear, its rate switched in sense() by the axle's acceleration: soft while the axle is jolted,
+    stiff otherwise (an instant switch, its force jumping with the rate)."""
+
+    def __init__(self, smooth: bool = False, **kw):
+        super().__init__(**kw)
+        self.smooth = smooth
+        self.stiff = True
+
+    def sense(self, sensors):
+        stiff = abs(sensors.axle_accel_m_s2) < 30.0
+        if not self.smooth:
+            self.stiff = stiff
+
+    def force_n(self):
+        return (8.0 if self.stiff else 1.0) * super().force_n()
+
+    def rate_sensitivity_n_s_m(self):
+        return (8.0 if self.stiff else 1.0) * super().rate_sensitivity_n_s_m()
+
+
+@pytest.mark.parametrize("smooth", [False, True], ids=["switching", "steady"])
+def test_a_law_switched_in_sense_is_named_once_where_the_step_applied_another(smooth, caplog):
+    """A sensing damper without predict(): a law switched in sense() is the law of that step's
+    advance, while the step's force was set before it; the ride says so once (the first such step),
+    and says nothing for a damper that keeps its law."""
+    from forksim.bike.ride import run_ride
+
+    cfg = RideConfig(terrain="square-edges", fork=f"{__name__}:SwitchingDamper", params={"smooth": smooth},
+                     start_x_m=64.0, duration_s=1.5, speed_m_s=6.0)
+    with caplog.at_level("WARNING", logger="forksim"):
+        run_ride(cfg, progress=False, log_path=None)
+    lines = [r.getMessage() for r in caplog.records if "acts from the next step" in r.getMessage()]
+    if smooth:
+        assert lines == []
+    else:
+        assert len(lines) == 1 and "SwitchingDamper" in lines[0] and "docs/fork.md" in lines[0]

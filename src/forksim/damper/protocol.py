@@ -28,7 +28,9 @@ Version 2 of the protocol (`PROTOCOL_VERSION`) adds one optional member for a
 damper that switches on what sensors read, as an electronic lockout does:
 `sense(sensors)`, called once per step before `advance` with the `Sensors` of
 that step. A damper without it (every version-1 damper) is never sensed and
-rides as before.
+rides as before. A law switched in `sense` is the law of that step's `advance`, while the step's
+force was set before it: keep the force continuous across a switch, or the step logs a force no
+step applied (docs/fork.md, section 4, "Sensing"; the ride warns once where it sees one).
 
 Also optional, in either version: `position_stiffness_n_m()`, d(force_n)/d(travel_m) at the
 last state, for a damper whose force is held by its deflection (the rigid fork's lock). The

@@ -125,6 +125,7 @@ tests/fork/test_coupling_modes.py checks the two modes array for array.
 
 from __future__ import annotations
 
+import logging
 import math
 
 import mujoco
@@ -551,6 +552,11 @@ class ForkCoupling:
                     else (math.inf, 0.0, 0.0))
         self._state_size = len(tuple(damper.state_names))
         self._sensing = isinstance(damper, SensingDamper)
+        #: A sensing damper without predict(): the law applied over each step (F, S, u: force
+        #: F + S (v_end - u)), checked against the end force it then reports (_check_switch)
+        self._watch_switch = self._sensing and not predicts(damper)
+        self._applied_law = (0.0, 0.0, 0.0)
+        self._switch_warned = False
         self._accel = None
         if accelerometer is not None:
             try:
@@ -671,6 +677,7 @@ class ForkCoupling:
         fs, k = self._spring_at(x, time_s)
         fb, kb = bumper_law(x, *self._bp)
         fd, s, u = self._prediction(x, v, time_s)
+        self._applied_law = (fd, s, u)
         dt = self._dt
         d_other = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * dt
         load = self.applied_load_n
@@ -745,6 +752,26 @@ class ForkCoupling:
             self._qvel_start[:] = self._qvel
         self._call("advance", d.advance, dt, self._damper_travel(x), v, time_s=t)
         self._update_forces(t)
+        if self._watch_switch:
+            self._check_switch(v, t)
+
+    def _check_switch(self, v: float, time_s: float) -> None:
+        """Warn once a ride where a sensing damper without predict() reports an end force far from
+        the one the step applied (its last step's force linearised to this step's end rate: exact
+        for a damper that keeps its law, to second order in the rate change for a curved one). A
+        law switched in sense() is the law of that step's advance(), while the step's force was set
+        before it: the row then logs a force no step applied (docs/fork.md, section 4, Sensing)."""
+        fd, s, u = self._applied_law
+        applied = fd + s * (v - u)
+        gap = abs(self._damper_force - applied)
+        # chosen: half the applied force and at least 200 N (2/3 of the fork's static load): a
+        # curved law's second-order term stays far below that over one step of a ride
+        if not self._switch_warned and gap > max(0.5 * abs(applied), 200.0):
+            self._switch_warned = True
+            logging.getLogger(__name__).warning(
+                "damper %s at t = %.4f s: reports %.0f N at the step's end, but the step applied %.0f N (a law "
+                "switched in sense() acts from the next step; keep its force continuous across the switch, "
+                "docs/fork.md section 4, Sensing)", self.damper_name, time_s, self._damper_force, applied)
 
     def _update_forces(self, time_s: float) -> None:
         fd = self._call("force_n", self.damper.force_n, time_s=time_s)
