@@ -259,7 +259,6 @@ def test_valve_states_are_decided_by_name_not_by_values():
     rec = {"t_s": np.arange(3.0), "open": np.array([0.0, 1.0, 0.0]), "qr_open": np.array([0.0, 0.0, 0.0]),
            "blowoff_open": np.array([0.0, 0.0, 0.0]), "force_n": np.array([0.0, 1.0, 0.0])}
     assert ev.valve_states(rec) == (["qr_open"], ["blowoff_open"])
-    assert ev.valve_flag_fields(("force_n", "open", "qr_open", "locked_out")) == ("qr_open", "locked_out")
     assert ev.EventDetector(0.12).valve_flags == ev.VALVE_FLAG_FIELDS   # the log's copies and events read them
 
 

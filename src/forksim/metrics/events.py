@@ -94,10 +94,10 @@ LOCKED_BAND_M = LOCKED_RATE_M_S * LOCKED_MIN_S
 #: The rule's one human label (the module docstring: "locked out" would misname a bobbing or
 #: friction-held fork) and what it means, in the rule's own numbers, for every text that shows it.
 STILL_LABEL = "still"
-STILL_MEANING = (f"moved under {LOCKED_BAND_M * 1e3:g} mm in {LOCKED_MIN_S * 1e3:.0f} ms: "
-                 f"held by friction or a firm setup, or locked out")
+_STILL_WORDS = f"moved under {LOCKED_BAND_M * 1e3:g} mm in {LOCKED_MIN_S * 1e3:.0f} ms"
+STILL_MEANING = f"{_STILL_WORDS}: held by friction or a firm setup, or locked out"
 #: The label with its rule, for a legend or a table row that has no room for STILL_MEANING's why.
-STILL_RULE = f"{STILL_LABEL} (moved under {LOCKED_BAND_M * 1e3:g} mm in {LOCKED_MIN_S * 1e3:.0f} ms)"
+STILL_RULE = f"{STILL_LABEL} ({_STILL_WORDS})"
 
 
 @dataclass(frozen=True)
@@ -168,7 +168,8 @@ def flag(values) -> np.ndarray:
 #: The valve flags (0/1) a damper logs, by name: a lockout valve shut (the auto dampers' and the
 #: electronic lockout's `locked_out`), a quick-release valve open (the auto dampers' `qr_open`).
 #: The one rule of which damper fields are flags: the ride's log copies each of their changes to
-#: the viewer channel (forksim.log.writer's change_fields), the viewers show them as state
+#: the viewer channel (EventDetector's valve_flags, which forksim.bike.logpump hands the writer as
+#: its change_fields), the viewers show them as state
 #: transitions, the events and the summary read them. A user's damper logs its flag under one of
 #: these names to take part (docs/fork.md); a 0/1 field by any other name is sampled at the
 #: channel's rate like any state, so it is not offered as a state panel whose transitions it lacks.
@@ -178,12 +179,6 @@ VALVE_FLAG_FIELDS = ("locked_out", "qr_open")
 VALVE_OPENING_FIELDS = ("blowoff_open",)
 #: Every logged valve state.
 VALVE_STATE_FIELDS = VALVE_FLAG_FIELDS + VALVE_OPENING_FIELDS
-
-
-def valve_flag_fields(names) -> tuple[str, ...]:
-    """The valve flags (VALVE_FLAG_FIELDS) among a damper's state names, in the names' order: the
-    fields a ride's log copies on every change."""
-    return tuple(n for n in names if n in VALVE_FLAG_FIELDS)
 
 
 def valve_states(damper) -> tuple[list[str], list[str]]:
