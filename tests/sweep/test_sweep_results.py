@@ -55,10 +55,11 @@ def test_a_design_that_cannot_be_set_up_is_reported_and_never_feasible(tmp_path)
     assert light[col["failed_cases"]] == 1 and not light[col["feasible"]] and not light[col["pareto"]]
     assert heavy[col["failed_cases"]] == 0 and heavy[col["feasible"]]
     assert len(res.summary["errors"]) == 1
-    # the ride's own line, in the configuration's names: the sag that failed and the ones that work
+    # the ride's own line, in the sweep's paths: the sag that failed and the ones that work
     error = res.summary["errors"][0]
-    assert error.startswith("SetupError: equal setup: the auto fork (air spring) cannot be set up at sag_fraction 0.4 ")
-    assert "a 50 kg rider" in error and "sag_fraction 0.05 to " in error
+    assert error.startswith("SetupError: equal setup: the auto fork (air spring) cannot be set up at "
+                            "spring.sag_fraction 0.4 with spring.travel_m 0.12 and a 50 kg rider (rider.mass_kg)")
+    assert "spring.sag_fraction 0.05 to " in error and "rider_mass_kg" not in error
     again = run_sweep(spec, tmp_path, progress=False, plots=False)
     assert again.summary["computed"] == 0 and again.rows == res.rows   # the failure was cached too
 

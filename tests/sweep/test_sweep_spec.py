@@ -153,3 +153,39 @@ def test_a_sweep_from_an_unknown_tuned_set_names_the_shipped_ones(tmp_path):
         expand(load(_write(tmp_path, GOOD.replace('"damper.spec" = "linear"', '"damper.spec" = "stiff-tuned"'))))
     msg = str(ei.value)
     assert "\n" not in msg and "stiff-tuned" in msg and "linear-tuned" in msg
+
+
+def test_a_ride_value_out_of_bounds_is_named_by_its_sweep_path(tmp_path):
+    text = """
+[sweep]
+name = "r"
+[parameters]
+"rider.mass_kg" = { values = [70.0, 500.0] }
+"""
+    with pytest.raises(ParameterError) as ei:
+        expand(load(_write(tmp_path, text)))
+    msg = str(ei.value)
+    assert "rider.mass_kg: must be in [40, 130], got 500" in msg and "rider_mass_kg" not in msg
+
+
+def test_friction_and_tyre_pressure_are_swept_into_the_ride(tmp_path):
+    """The least certain inputs (the comparison's sensitivity table's) are sweep parameters: each
+    case's RideConfig carries them, and their defaults are the ride's."""
+    from forksim.bike.config import RideConfig
+    from forksim.sweep.evaluate import ride_config
+
+    text = """
+[sweep]
+name = "u"
+sampler = "grid"
+[parameters]
+"fork.friction_n" = { values = [0.0, 60.0] }
+"tyre.pressure_bar" = { values = [1.4, 2.2] }
+"""
+    cases = expand(load(_write(tmp_path, text)))
+    rides = [ride_config(c.config, None) for c in cases]
+    assert sorted((r.fork_friction_n, r.tyre_pressure_bar) for r in rides) == [
+        (0.0, 1.4), (0.0, 2.2), (60.0, 1.4), (60.0, 2.2)]
+    d = RideConfig()
+    base = expand(load(_write(tmp_path, GOOD.replace('evaluator = "dyno"', 'evaluator = "ride"'))))[0].config
+    assert (base["fork"]["friction_n"], base["tyre"]["pressure_bar"]) == (d.fork_friction_n, d.tyre_pressure_bar)

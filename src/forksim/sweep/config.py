@@ -9,6 +9,8 @@ result may live outside it. Sections:
              valves of the auto-tuning damper nest: damper.cn.preload_n, and so do the
              electronic damper's circuits: damper.locked.blowoff_force_n, damper.open.<field>
     spring   {"kind": "air"|"coil", "sag_fraction", "travel_m"}
+    fork     {"friction_n"}          the seal and bushing friction (RideConfig.fork_friction_n)
+    tyre     {"pressure_bar"}        both tyres' inflation (RideConfig.tyre_pressure_bar)
     rider    {"mass_kg", "posture", "power_w", "cadence_rpm", "speed_m_s"}
     terrain  the TerrainSpec as TOML-shaped data (TerrainSpec.to_dict())
     ride     {"duration_s", "dt_s", "planar", "start_x_m", "settle_s", "window_x_m"}
@@ -37,6 +39,16 @@ EVALUATORS = ("ride", "dyno")
 #: (forksim.fork.registry's: `auto-onset` is the valves refitted to the onset reading).
 AUTO_SETS = {"auto": "bike", "auto-onset": "bike-onset", "auto-noqr": "bike"}
 AUTO_SPECS = tuple(AUTO_SETS)
+
+#: Each RideConfig field a ride case sets, and its path in the case's configuration: the one map the
+#: default configuration is built from (the ride's own defaults), evaluate.ride_config reads a case
+#: back through, and a ride's error is re-keyed with (a sweep names rider.mass_kg, not rider_mass_kg).
+RIDE_FIELD_PATHS = {"spring": "spring.kind", "sag_fraction": "spring.sag_fraction", "travel_m": "spring.travel_m",
+                    "fork_friction_n": "fork.friction_n", "tyre_pressure_bar": "tyre.pressure_bar",
+                    "rider_mass_kg": "rider.mass_kg", "posture": "rider.posture", "power_w": "rider.power_w",
+                    "cadence_rpm": "rider.cadence_rpm", "speed_m_s": "rider.speed_m_s",
+                    "duration_s": "ride.duration_s", "dt_s": "ride.dt_s", "planar": "ride.planar",
+                    "start_x_m": "ride.start_x_m", "seed": "seed"}
 
 # Sweep defaults for the ride section, chosen: 10 s is long enough to pass a
 # preset's first features at 5 m/s and short enough for hundreds of cases;
@@ -138,14 +150,24 @@ def default_config(evaluator: str, damper_spec: str = "auto") -> dict[str, Any]:
     from forksim.bike.config import RideConfig
 
     r = RideConfig()   # the ride's own defaults, so the two never drift apart
-    cfg["spring"] = {"kind": r.spring, "sag_fraction": r.sag_fraction, "travel_m": r.travel_m}
-    cfg["rider"] = {"mass_kg": r.rider_mass_kg, "posture": r.posture, "power_w": r.power_w,
-                    "cadence_rpm": r.cadence_rpm, "speed_m_s": r.speed_m_s}
+    for field, path in RIDE_FIELD_PATHS.items():
+        *sections, key = path.split(".")
+        node = cfg
+        for section in sections:
+            node = node.setdefault(section, {})
+        node[key] = getattr(r, field)
     cfg["terrain"] = terrain_data(DEFAULT_TERRAIN, "default terrain")
-    cfg["ride"] = {"duration_s": DEFAULT_DURATION_S, "dt_s": r.dt_s, "planar": r.planar,
-                   "start_x_m": r.start_x_m, "settle_s": DEFAULT_SETTLE_S, "window_x_m": None}
-    cfg["seed"] = 0
+    cfg["ride"].update(duration_s=DEFAULT_DURATION_S, settle_s=DEFAULT_SETTLE_S, window_x_m=None)
     return cfg
+
+
+def ride_field_error(e: ParameterError) -> ParameterError:
+    """A ride's ParameterError about one of its RideConfig fields, re-keyed with that field's path in
+    the case configuration (RIDE_FIELD_PATHS); any other error as it is."""
+    path = RIDE_FIELD_PATHS.get(e.key or "")
+    if path is None or e.problem is None:
+        return e
+    return ParameterError(key=path, problem=e.problem)
 
 
 # ---- dotted paths ------------------------------------------------------------------------------

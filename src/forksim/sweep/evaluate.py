@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from forksim.errors import ForksimError, ParameterError
-from forksim.sweep.config import AUTO_SPECS, passive_class
+from forksim.sweep.config import AUTO_SPECS, RIDE_FIELD_PATHS, get_path, passive_class, ride_field_error
 
 DYNO_METRICS = ("energy_per_cycle_j", "mean_power_w", "peak_compression_force_n", "peak_rebound_force_n",
                 "peak_force_n")
@@ -117,12 +117,9 @@ def ride_config(cfg: dict[str, Any], params: dict[str, Any] | None):
     from forksim.bike.config import RideConfig
     from forksim.terrain import parse_spec
 
-    r, rd, sp = cfg["ride"], cfg["rider"], cfg["spring"]
-    return RideConfig(terrain=parse_spec(cfg["terrain"], source="case terrain"), seed=cfg["seed"], fork=cfg["damper"]["spec"], params=params,
-                      spring=sp["kind"], sag_fraction=sp["sag_fraction"], travel_m=sp["travel_m"],
-                      rider_mass_kg=rd["mass_kg"], posture=rd["posture"], cadence_rpm=rd["cadence_rpm"],
-                      power_w=rd["power_w"], speed_m_s=rd["speed_m_s"], duration_s=r["duration_s"],
-                      dt_s=r["dt_s"], planar=r["planar"], start_x_m=r["start_x_m"])
+    fields = {field: get_path(cfg, path) for field, path in RIDE_FIELD_PATHS.items()}
+    return RideConfig(terrain=parse_spec(cfg["terrain"], source="case terrain"), fork=cfg["damper"]["spec"],
+                      params=params, **fields)
 
 
 def _finite_or_none(v: Any) -> Any:
@@ -209,6 +206,8 @@ def validate(evaluator: str, cfg: dict[str, Any]) -> None:
         return
     try:
         rc = ride_config(cfg, None)
+    except ParameterError as e:
+        raise ride_field_error(e) from None
     except ForksimError as e:
         raise ParameterError(str(e)) from None
     r = cfg["ride"]
@@ -219,12 +218,25 @@ def validate(evaluator: str, cfg: dict[str, Any]) -> None:
         raise ParameterError(f"ride.window_x_m must be [x0, x1] with x0 < x1 (or absent), got {wx!r}")
 
 
+def _case_error(e: ParameterError) -> str:
+    """A case's error line in the case configuration's names: an impossible setup names the sag,
+    the travel and the rider by their paths, a RideConfig field's error its path (ride_field_error)."""
+    from forksim.bike.setup import SetupError    # deferred: it imports MuJoCo, and only a ride raises it
+
+    if isinstance(e, SetupError):
+        return f"SetupError: equal setup: {e.describe('spring.sag_fraction', 'spring.travel_m', 'rider.mass_kg')}"
+    e = ride_field_error(e)
+    return f"{type(e).__name__}: {e}"
+
+
 def evaluate_case(evaluator: str, cfg: dict[str, Any]) -> dict[str, Any]:
     """{"metrics", "error", "cacheable", "wall_s", "cpu_s"} for one case; see module doc for errors."""
     t0, c0 = time.perf_counter(), time.process_time()
     out: dict[str, Any] = {"metrics": {}, "error": None, "cacheable": True}
     try:
         out["metrics"] = evaluate_ride(cfg) if evaluator == "ride" else evaluate_dyno(cfg)
+    except ParameterError as e:
+        out["error"] = _case_error(e)
     except ForksimError as e:
         out["error"] = f"{type(e).__name__}: {e}"
     except Exception as e:  # noqa: BLE001 -- one broken case must not sink the sweep; reported, not cached
