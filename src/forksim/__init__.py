@@ -11,7 +11,9 @@ The public Python API (everything else may change between releases):
 - rides: `RideConfig`, `RideResult`, `run_ride`;
 - logs: `forksim.log.read` (and `forksim.log.RideLog`);
 - the comparison: `scenarios`, `DAMPERS`, `run_suite`, `write_report`;
-- errors: `ForksimError` and its children.
+- errors: `ForksimError` and its children (`InputError`, `ParameterError`, `TerrainError`,
+  `UsageError`, `OutputError`, `CalibrationError`, `ResourceError`, `LogError`,
+  `SimulationDiverged`, `RiderCrashed`, `DamperError`), each carrying its data as fields.
 
 Names (and `__version__`) are loaded on first use, so `import forksim` stays light (no MuJoCo, no
 numba, no importlib.metadata).
@@ -34,11 +36,10 @@ _API = {
     "DAMPERS": "forksim.compare.dampers",
     "run_suite": "forksim.compare.suite",
     "write_report": "forksim.compare.report",
-    "ForksimError": "forksim.errors",
-    "ParameterError": "forksim.errors",
-    "TerrainError": "forksim.errors",
-    "LogError": "forksim.errors",
-    "SimulationDiverged": "forksim.errors",
+    # every ForksimError class in forksim.errors (tests/test_errors.py holds the list to it)
+    **{name: "forksim.errors" for name in (
+        "ForksimError", "InputError", "ParameterError", "TerrainError", "UsageError", "OutputError",
+        "CalibrationError", "ResourceError", "LogError", "SimulationDiverged", "RiderCrashed", "DamperError")},
 }
 
 __all__ = sorted(_API) + ["log", "__version__"]

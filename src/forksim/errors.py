@@ -10,6 +10,8 @@ re-locate it (`InputError.at`) or read it without parsing the message.
 
 from __future__ import annotations
 
+import os
+
 
 class ForksimError(Exception):
     """Base class: a user-facing problem with a one-line explanation."""
@@ -85,7 +87,16 @@ class ResourceError(ForksimError):
 
 
 class LogError(ForksimError):
-    """An MCAP log cannot be read, is truncated, or lacks a channel."""
+    """An MCAP log cannot be read, is truncated, or lacks a channel; or a log cannot be written.
+
+    problem: what is wrong; path: the log (or folder) it is about, when there is one (the message
+    is then "<path>: <problem>"). A problem with no file (a writer called out of order, bad
+    metadata handed to it) has path None."""
+
+    def __init__(self, problem: str, *, path: str | os.PathLike | None = None):
+        self.path = None if path is None else str(path)
+        self.problem = problem
+        super().__init__(problem if self.path is None else f"{self.path}: {problem}")
 
 
 class SimulationDiverged(ForksimError):
@@ -93,16 +104,27 @@ class SimulationDiverged(ForksimError):
 
     time_s: simulated time of the failure; cause: what was seen; component: the part that
     failed (e.g. "damper", "air spring", "MuJoCo"), when known; telemetry: what was
-    simulated before the failure, for diagnosis (the ride sets it)."""
+    simulated before the failure, for diagnosis (the ride sets it). damper and damper_force_n:
+    the fork's damper (its spec, `mypkg.dampers:MyDamper`) and the last force it gave, when the
+    ride's fork ran away (a damper whose force has the wrong sign or size drives the fork out of
+    its travel before any number is non-finite): the one line names them."""
 
-    def __init__(self, time_s: float, cause: str, component: str | None = None, *, telemetry=None):
+    def __init__(self, time_s: float, cause: str, component: str | None = None, *, telemetry=None,
+                 damper: str | None = None, damper_force_n: float | None = None):
         self.time_s, self.cause, self.component = time_s, cause, component
         self.telemetry = telemetry
+        self.damper, self.damper_force_n = damper, damper_force_n
         super().__init__(self._message())
 
     def _message(self) -> str:
         where = f"{self.component}: " if self.component else ""
-        return f"simulation diverged at t = {self.time_s:.4f} s: {where}{self.cause}"
+        return f"simulation diverged at t = {self.time_s:.4f} s: {where}{self.cause}{self._damper_text()}"
+
+    def _damper_text(self) -> str:
+        if self.damper is None:
+            return ""
+        force = "" if self.damper_force_n is None else f", whose last force was {self.damper_force_n:.4g} N"
+        return f" (damper {self.damper}{force})"
 
 
 class RiderCrashed(SimulationDiverged):
@@ -117,14 +139,19 @@ class RiderCrashed(SimulationDiverged):
 class DamperError(ForksimError):
     """A fork damper (typically a user's plugin) failed during a ride: a member raised, or its
     output broke the Damper protocol. damper: its class (module:Class); time_s: the step's
-    simulated time; cause: what went wrong; telemetry: what the ride simulated up to then."""
+    simulated time; cause: what went wrong; telemetry: what the ride simulated up to then;
+    log_path: where the ride's log of the steps before the failure was kept (its partial name,
+    `logs/x.partial.mcap`), None when the ride wrote no log."""
 
-    def __init__(self, damper: str, time_s: float, cause: str, *, telemetry: dict | None = None):
+    def __init__(self, damper: str, time_s: float, cause: str, *, telemetry: dict | None = None,
+                 log_path: str | os.PathLike | None = None):
         self.damper = damper
         self.time_s = time_s
         self.cause = cause
         self.telemetry = telemetry
-        super().__init__(f"damper {damper} failed at t = {time_s:.4f} s: {cause}")
+        self.log_path = None if log_path is None else str(log_path)
+        kept = f" (the log so far: {self.log_path})" if self.log_path is not None else ""
+        super().__init__(f"damper {damper} failed at t = {time_s:.4f} s: {cause}{kept}")
 
 
 class Interrupted(KeyboardInterrupt):

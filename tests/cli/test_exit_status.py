@@ -133,28 +133,72 @@ def _as_a_terminal_shows(err: str) -> list[str]:
 
 def test_an_interrupt_mid_progress_bar_leaves_only_the_one_line(tmp_path):
     # validate's bar was left half-drawn: "forksim validate: interrupted" landed at its end, and the
-    # bar was drawn again after it (closed only when the interpreter collected it)
+    # bar was drawn again after it (closed only when the interpreter collected it). Bars are drawn
+    # only on a terminal: stderr is a pseudo-terminal here, read through its master side.
+    import fcntl
+    import pty
     import re
+    import struct
+    import termios
 
     env = {k: v for k, v in os.environ.items() if k != "TQDM_DISABLE"}
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))   # a terminal's size: tqdm's width
     proc = subprocess.Popen([*FORKSIM, "validate", "bicycle", "--speeds-m-s", "0:10:0.05", "--push-speeds-m-s", ""],
-                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
+                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=slave, env=env,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    os.close(slave)
     err = b""
+
+    def read_until_closed():
+        nonlocal err
+        while True:
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:         # EIO: every writer of the terminal has closed it
+                return
+            if not chunk:
+                return
+            err += chunk
+
     try:
         deadline = time.monotonic() + 120
         while not re.search(rb"linearizing: +\d+%.*\| *[1-9]\d*/\d+", err) and time.monotonic() < deadline:
-            chunk = os.read(proc.stderr.fileno(), 4096)
+            try:
+                chunk = os.read(master, 4096)
+            except OSError:
+                break
             if not chunk:
                 break
             err += chunk
         assert proc.poll() is None, err.decode()
         proc.send_signal(signal.SIGINT)
-        err += proc.communicate(timeout=60)[1]
+        proc.wait(timeout=60)
+        read_until_closed()
     finally:
         proc.kill()
+        os.close(master)
     assert proc.returncode == 130, err.decode()
-    assert _as_a_terminal_shows(err.decode()) == ["forksim validate: interrupted"], err.decode()[-600:]
+    # a terminal turns each "\n" into "\r\n": the lines as shown, each after its last "\r"
+    shown = err.decode().replace("\r\n", "\n")
+    assert _as_a_terminal_shows(shown) == ["forksim validate: interrupted"], shown[-600:]
+
+
+def test_a_progress_bar_writes_nothing_to_a_redirected_stderr(tmp_path):
+    # `forksim ride ... 2>e.txt` left 414 bytes of "\r"-redrawn bar before the one error line
+    import pathlib
+
+    faults = pathlib.Path(__file__).parents[1] / "faults"      # hostile.py: a damper that raises at 0.3 s
+    env = {k: v for k, v in os.environ.items() if k != "TQDM_DISABLE"} | {"PYTHONPATH": str(faults)}
+    (tmp_path / "p.toml").write_text('fault = "advance raises"\nat_s = 0.3\n')
+    with open(tmp_path / "e.txt", "w") as err:
+        proc = subprocess.run([*FORKSIM, "ride", "--terrain", "flat", "--duration-s", "1", "--no-log",
+                               "--fork", "hostile:Hostile", "--params", "p.toml"],
+                              cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=err, env=env, timeout=300)
+    text = (tmp_path / "e.txt").read_text()
+    assert proc.returncode == 1, text
+    assert text.startswith("forksim ride: error: damper hostile:Hostile failed at t = 0.3") and text.count("\n") == 1, \
+        repr(text)
 
 
 @pytest.mark.parametrize("sig,nth_install,code,word", [

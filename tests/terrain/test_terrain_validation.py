@@ -83,8 +83,12 @@ def test_rock_garden_keys_checked(tmp_path):
 
 
 def test_unknown_preset_and_missing_file():
-    with pytest.raises(TerrainError, match="terrain preset 'no-such': not found.*choose from .*flat"):
+    with pytest.raises(TerrainError, match="terrain: preset: 'no-such' is not a shipped terrain preset; "
+                                           "choose from .*flat") as caught:
         load_preset("no-such")
+    e = caught.value        # its parts as fields, the shipped names as its choices
+    assert (e.source, e.key) == ("terrain", "preset") and e.problem.startswith("'no-such' is not")
+    assert "flat" in e.choices
     with pytest.raises(TerrainError, match="/nope/x.toml: terrain file not found"):
         load_preset("/nope/x.toml")
 

@@ -94,7 +94,9 @@ class RideConfig:
 
     def terrain_spec(self) -> TerrainSpec:
         """The course: the spec itself, or the preset or file it names, parsed and checked."""
-        return self.terrain if isinstance(self.terrain, TerrainSpec) else load_preset(self.terrain)
+        if isinstance(self.terrain, TerrainSpec):
+            return self.terrain
+        return load_preset(self.terrain, source="ride", key="terrain")
 
     @property
     def terrain_name(self) -> str:

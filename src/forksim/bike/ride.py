@@ -57,7 +57,12 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
     gains: the rider's controller gains (default `ControllerGains()`), for studies and tests.
     fast: ForkCoupling's compiled mode where it has one (None, the default), never (False: the
     Python mode, which gives the same arrays), or required (True).
+    progress: a bar on stderr while the ride steps, when stderr is a terminal (forksim.progress).
+    log_path is checked before anything rides (check_log_path): a name that does not end in .mcap,
+    or a log (or its partial log) that exists, is refused in one line.
     """
+    if log_path is not None:
+        check_log_path(log_path)
     helper = start_fork_compile()   # a fresh install's first ride: compile on both cores
     try:
         ride = Ride(config, gains=gains)
@@ -68,6 +73,30 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
         if helper is not None and helper.poll() is None:
             helper.kill()
             helper.wait()
+
+
+def check_log_path(log_path) -> None:
+    """Refuse, before any ride, a log path the CLI's --out would refuse: the same checks
+    (forksim.outputs.output_file for a log: a folder, a parent that is a file, an unwritable
+    folder, a name not ending in .mcap; a name ending in .partial.mcap, which is what a log is
+    called until its ride has finished; forksim.log.writer.check_new_log: a log or partial log that
+    exists). A name is the library's OutputError here (the CLI makes its own usage line of it)."""
+    import os
+
+    from forksim import outputs
+    from forksim.errors import OutputError, UsageError
+    from forksim.log.writer import check_new_log
+
+    if not isinstance(log_path, (str, os.PathLike)):
+        raise TypeError(f"run_ride: log_path must be a path (str or os.PathLike) or None, got {log_path!r}")
+    try:
+        outputs.output_file(log_path, replace=True, suffixes=(".mcap",), what="log")  # a log: check_new_log's rule
+    except UsageError as exc:
+        raise OutputError(str(log_path), exc.problem) from None
+    if os.fspath(log_path).endswith(".partial.mcap"):
+        raise OutputError(str(log_path), "a name ending in .partial.mcap is what a ride's log is called until it "
+                                         "has finished; give the finished log's name")
+    check_new_log(log_path)
 
 
 class RideRun:
@@ -139,12 +168,17 @@ class RideRun:
             n_done = self._n_safe if self._n_safe is not None else self._n_before(exc.time_s)
             tel = self._telemetry(n_done)
             self._close(logger, writer, bar, n_done, completion_of(n_done, config.dt_s, exc))
-            raise type(exc)(exc.time_s, exc.cause, exc.component, telemetry=tel) from None
+            named = {}
+            if exc.component in RUNAWAY_COMPONENTS and not isinstance(exc, RiderCrashed):
+                forces = tel["/fork"]["damper_force_n"]
+                named = dict(damper=config.fork, damper_force_n=float(forces[-1]) if forces.size else None)
+            raise type(exc)(exc.time_s, exc.cause, exc.component, telemetry=tel, **named) from None
         except DamperError as exc:
             n_done = self._n_before(exc.time_s)
             tel = self._telemetry(n_done)
             self._close(logger, writer, bar, n_done, completion_of(n_done, config.dt_s, exc))
-            raise DamperError(exc.damper, exc.time_s, exc.cause, telemetry=tel) from exc.__cause__
+            kept = writer.path if writer is not None and writer.path.exists() else None
+            raise DamperError(exc.damper, exc.time_s, exc.cause, telemetry=tel, log_path=kept) from exc.__cause__
         except BaseException as exc:
             # steps whose mj_step2 ran (MuJoCo's clock); the last one's fork row is not written yet
             n_done = max(min(int(round(float(ride.data.time) / config.dt_s)), config.n_steps) - 1, 0)
@@ -257,6 +291,13 @@ class RideRun:
             logger.close(n_done, completion)
         elif writer is not None:
             writer.close(completion)
+
+
+#: The components of the divergences a runaway fork shows up as (forksim.bike.kernel.STATUS_TEXT:
+#: the fork out of its travel, a non-finite state, MuJoCo's reset): a damper force of the wrong
+#: sign or size drives the fork there before any of the damper's own numbers is non-finite, so
+#: their error names the damper and its last logged force. (A "damper" divergence names it itself.)
+RUNAWAY_COMPONENTS = tuple(kn.STATUS_TEXT[s][0] for s in (kn.FORK_RANGE, kn.NONFINITE, kn.MUJOCO_BAD))
 
 
 #: The start of MuJoCo's text for the warnings the kernel reports as the ride's divergence

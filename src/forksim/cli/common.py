@@ -116,7 +116,8 @@ def _not_empty(kwargs: dict) -> dict:
 def resolving(flag: str):
     """While the value of `flag` is looked up by name (a preset, a damper, a params set): a name
     that is none of the known ones (an InputError with `choices`) is command-line usage, exit 2,
-    naming the flag; a file the value names that turns out bad stays a run-time error (exit 1).
+    naming the flag (in the place of the error's own source and key); a file the value names that
+    turns out bad stays a run-time error (exit 1).
 
         with resolving("--terrain"):
             spec = config.terrain_spec()
@@ -126,7 +127,8 @@ def resolving(flag: str):
     except InputError as e:
         if e.choices is None:
             raise
-        raise UsageError(str(e), flag) from None
+        # the flag is where the name was given: it takes the place of the error's source and key
+        raise UsageError(e.problem if e.problem is not None else str(e), flag) from None
 
 
 def parse_number(text: str, integer: bool = False) -> float | int:

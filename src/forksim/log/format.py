@@ -117,7 +117,7 @@ class Completion:
             return cls(outcome=record["outcome"], t_end_s=float(record["t_end_s"]), steps=int(record["steps"]),
                        cause=record.get("cause", ""))
         except (KeyError, ValueError) as exc:
-            raise LogError(f"{path}: metadata '{COMPLETION_RECORD}' is malformed ({type(exc).__name__}: {exc})") from None
+            raise LogError(path=path, problem=f"metadata '{COMPLETION_RECORD}' is malformed ({type(exc).__name__}: {exc})") from None
 
     def line(self) -> str:
         """'finished at t = 60.000 s', 'diverged at t = 0.512 s: <cause>', ..."""
@@ -138,10 +138,10 @@ def check_format(metadata: dict[str, dict[str, str]], path) -> None:
     """LogError (one line) unless the metadata says format version FORMAT_VERSION."""
     rec = metadata.get(FORMAT_RECORD)
     if rec is None:
-        raise LogError(f"{path}: not a forksim log (no '{FORMAT_RECORD}' metadata record)")
+        raise LogError(path=path, problem=f"not a forksim log (no '{FORMAT_RECORD}' metadata record)")
     version = rec.get("format_version", "?")
     if version != str(FORMAT_VERSION):
-        raise LogError(f"{path}: log format version {version}; this forksim reads version {FORMAT_VERSION} only "
+        raise LogError(path=path, problem=f"log format version {version}; this forksim reads version {FORMAT_VERSION} only "
                        f"(docs/log.md lists the changes; re-run the ride to get a version {FORMAT_VERSION} log)")
 
 
@@ -161,6 +161,6 @@ def read_channel_table(metadata_records, path) -> dict[int, dict]:
                 out[int(key)] = {"topic": str(entry["topic"]), "schema": str(entry["schema"]),
                                  "encoding": str(entry["encoding"]), "metadata": dict(entry["metadata"])}
             except (ValueError, KeyError, TypeError) as exc:
-                raise LogError(f"{pathlib.Path(path)}: metadata '{CHANNELS_RECORD}' entry {key!r} is malformed "
+                raise LogError(path=pathlib.Path(path), problem=f"metadata '{CHANNELS_RECORD}' entry {key!r} is malformed "
                                f"({type(exc).__name__})") from None
     return out

@@ -73,7 +73,7 @@ class RideLog:
             try:
                 out[key] = json.loads(text)
             except json.JSONDecodeError as exc:
-                raise LogError(f"{self.path}: metadata '{name}' key '{key}' is not valid JSON: {exc}") from None
+                raise LogError(path=self.path, problem=f"metadata '{name}' key '{key}' is not valid JSON: {exc}") from None
         return out
 
     @property
@@ -84,7 +84,7 @@ class RideLog:
     def channel(self, topic: str) -> dict[str, np.ndarray]:
         """One channel's arrays; LogError naming the file and the topics present if it is absent."""
         if topic not in self.channels:
-            raise LogError(f"{self.path}: no channel '{topic}' (has: {', '.join(sorted(self.channels)) or 'none'})")
+            raise LogError(path=self.path, problem=f"no channel '{topic}' (has: {', '.join(sorted(self.channels)) or 'none'})")
         return self.channels[topic]
 
 
@@ -94,28 +94,28 @@ def check_mcap_file(path: pathlib.Path) -> None:
         path.stat()
     except OSError as exc:      # a symlink loop is not "no such file"
         if exc.errno == errno.ELOOP:
-            raise LogError(f"{path}: a symlink loop (it links, through other links, to itself)") from None
-        raise LogError(f"{path}: no such file" if exc.errno == errno.ENOENT
+            raise LogError(path=path, problem="a symlink loop (it links, through other links, to itself)") from None
+        raise LogError(path=path, problem="no such file" if exc.errno == errno.ENOENT
                        else f"{path}: cannot read: {exc.strerror or exc}") from None
     if path.is_dir():
-        raise LogError(f"{path}: is a directory, not an MCAP log")
+        raise LogError(path=path, problem="is a directory, not an MCAP log")
     size = path.stat().st_size
     try:
         with open(path, "rb") as f:
             head = f.read(8)
             if size < 8 or head != MAGIC:
-                raise LogError(f"{path}: not an MCAP file (no MCAP magic at its start)")
+                raise LogError(path=path, problem="not an MCAP file (no MCAP magic at its start)")
             # footer record (opcode 0x02, length 20) + magic = 37 bytes at the end
             if size < 8 + 37:       # too short to hold a header and one record: nothing to salvage
-                raise LogError(f"{path}: truncated MCAP ({size} bytes, no footer), too short to hold any "
+                raise LogError(path=path, problem=f"truncated MCAP ({size} bytes, no footer), too short to hold any "
                                f"of a ride")
             f.seek(size - 37)
             tail = f.read(37)
     except OSError as exc:      # the OS's own error (EIO from /proc/self/mem) names no file
-        raise LogError(f"{path}: cannot read: {exc.strerror or exc}") from None
+        raise LogError(path=path, problem=f"cannot read: {exc.strerror or exc}") from None
     opcode, length = struct.unpack_from("<BQ", tail, 0)
     if tail[-8:] != MAGIC or opcode != 0x02 or length != 20:
-        raise LogError(f"{path}: truncated MCAP (no footer: its writer did not finish); "
+        raise LogError(path=path, problem="truncated MCAP (no footer: its writer did not finish); "
                        f"`forksim recover {path} -o FIXED.mcap` salvages what it holds, if any survives")
 
 
@@ -153,7 +153,7 @@ def check_section_crcs(path: pathlib.Path) -> None:
             elif summary_crc and summary_start and _crc32_of(f, summary_start, size - 12) != summary_crc:
                 damaged = "the CRC of its summary section does not match"
     if damaged:
-        raise LogError(f"{path}: corrupt MCAP log ({damaged}); `forksim recover {path} -o FIXED.mcap` "
+        raise LogError(path=path, problem=f"corrupt MCAP log ({damaged}); `forksim recover {path} -o FIXED.mcap` "
                        f"keeps every intact chunk")
 
 
@@ -204,11 +204,11 @@ def _read_attachments(f, summary, path) -> dict[str, bytes]:
         f.seek(index.offset)
         raw = f.read(index.length)
         if len(raw) != index.length or not attachment_crc_ok(raw):
-            raise LogError(f"{path}: attachment '{index.name}' is corrupt (its CRC does not match); "
+            raise LogError(path=path, problem=f"attachment '{index.name}' is corrupt (its CRC does not match); "
                            f"`forksim recover` keeps the rest of the log")
         record = next(StreamReader(__import__("io").BytesIO(raw), skip_magic=True).records)
         if not isinstance(record, Attachment):
-            raise LogError(f"{path}: attachment index '{index.name}' points at a {type(record).__name__}")
+            raise LogError(path=path, problem=f"attachment index '{index.name}' points at a {type(record).__name__}")
         out[record.name] = record.data
     return out
 
@@ -231,7 +231,7 @@ def read(path) -> RideLog:
             reader = SeekingReader(f, validate_crcs=True, decoder_factories=[DecoderFactory()])
             summary = reader.get_summary()
             if summary is None:
-                raise LogError(f"{path}: MCAP without a summary section; rewrite it with `forksim recover`")
+                raise LogError(path=path, problem="MCAP without a summary section; rewrite it with `forksim recover`")
             metadata = merged_metadata((m.name, m.metadata) for m in reader.iter_metadata())
             fmt.check_format(metadata, path)
             attachments = _read_attachments(f, summary, path)
@@ -257,7 +257,7 @@ def read(path) -> RideLog:
             TypeError) as exc:
         # RuntimeError: lz4 reports a damaged frame so; TypeError: protobuf, a damaged schema (in a
         # log without section CRCs, such as mcap's own writer's)
-        raise LogError(f"{path}: corrupt MCAP log ({type(exc).__name__}: {exc})") from None
+        raise LogError(path=path, problem=f"corrupt MCAP log ({type(exc).__name__}: {exc})") from None
     channels: dict[str, dict[str, np.ndarray]] = {}
     for topic, msgs in blocks.items():
         proto_names = [f.name for f in msgs[0].DESCRIPTOR.fields][1:]  # field 1 is t_ns
@@ -274,7 +274,7 @@ def read(path) -> RideLog:
     try:
         poses = _poses(tf_msgs)
     except LogError as exc:
-        raise LogError(f"{path}: {exc}") from None
+        raise LogError(path=path, problem=exc.problem) from None
     marker = metadata.get(fmt.COMPLETION_RECORD)
     completion = None if marker is None else fmt.Completion.from_record(marker, path)
     return RideLog(path=path, metadata=metadata, channels=channels, events=events, poses=poses,

@@ -238,21 +238,21 @@ def recover(src, dst) -> RecoverReport:
     """Write every intact record of the MCAP file `src` into a new indexed MCAP `dst`."""
     src, dst = pathlib.Path(src), pathlib.Path(dst)
     if not src.exists():
-        raise LogError(f"{src}: no such file")
+        raise LogError(path=src, problem="no such file")
     if src.is_dir():
-        raise LogError(f"{src}: is a directory, not an MCAP log")
+        raise LogError(path=src, problem="is a directory, not an MCAP log")
     if dst.exists() or dst.is_symlink():
         same = dst.exists() and dst.resolve() == src.resolve()
-        raise LogError(f"{dst}: " + ("is the input; write the recovered log to another file" if same else
-                                     "exists; recover never replaces a file: choose another output path"))
+        raise LogError(path=dst, problem=("is the input; write the recovered log to another file" if same else
+                                           "exists; recover never replaces a file: choose another output path"))
     size = src.stat().st_size
     if size < len(MAGIC):
-        raise LogError(f"{src}: not an MCAP file ({size} bytes, no MCAP magic)")
+        raise LogError(path=src, problem=f"not an MCAP file ({size} bytes, no MCAP magic)")
     with open(src, "rb") as f:
         buf = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
     try:
         if buf[:len(MAGIC)] != MAGIC:
-            raise LogError(f"{src}: not an MCAP file (no MCAP magic at its start)")
+            raise LogError(path=src, problem="not an MCAP file (no MCAP magic at its start)")
         return _recover(buf, src, dst)
     finally:
         buf.close()
@@ -432,7 +432,7 @@ def _recover(buf, src: pathlib.Path, dst: pathlib.Path) -> RecoverReport:
     header, items, summary = _scan(buf, report)
     if header is None:
         if not items:
-            raise LogError(f"{src}: cut short or damaged before the end of its MCAP header; nothing to recover")
+            raise LogError(path=src, problem="cut short or damaged before the end of its MCAP header; nothing to recover")
         # a damaged header carries no data: the records after it are recovered under a new one
         header = Header(profile=fmt.PROFILE, library="forksim recover")
         report.notes.append("damaged MCAP header rebuilt")
@@ -505,7 +505,7 @@ def _recover(buf, src: pathlib.Path, dst: pathlib.Path) -> RecoverReport:
                 out.add_metadata(fmt.CHANNELS_RECORD, new_table)
             report.end_time_s = end_ns * 1e-9
             if report.samples == 0:
-                raise LogError(f"{src}: nothing to recover: no intact telemetry "
+                raise LogError(path=src, problem="nothing to recover: no intact telemetry "
                                f"({report.chunks} intact chunk(s), {report.bad_chunks} corrupt; a ride killed in its "
                                f"first flush period has none on disk)")
             out.add_metadata(fmt.RECOVERED_RECORD, report.record(src))
@@ -513,13 +513,13 @@ def _recover(buf, src: pathlib.Path, dst: pathlib.Path) -> RecoverReport:
         try:
             os.link(tmp, dst)  # never replaces a file that appeared meanwhile
         except FileExistsError:
-            raise LogError(f"{dst}: appeared while recovering; choose another output path") from None
+            raise LogError(path=dst, problem="appeared while recovering; choose another output path") from None
         except OSError:
             if dst.exists():
-                raise LogError(f"{dst}: exists; choose another output path") from None
+                raise LogError(path=dst, problem="exists; choose another output path") from None
             os.replace(tmp, dst)
     except OSError as exc:
-        raise LogError(f"{dst}: cannot write the recovered log: {exc.strerror or exc}") from None
+        raise LogError(path=dst, problem=f"cannot write the recovered log: {exc.strerror or exc}") from None
     finally:
         if tmp.exists():
             tmp.unlink()

@@ -84,9 +84,9 @@ def check_new_log(path) -> None:
     log exists (a ride never replaces a file) and it is not a folder."""
     for p, what in ((pathlib.Path(path), "a file"), (partial_path(path), "the partial log of an earlier ride")):
         if p.is_dir():
-            raise LogError(f"{p}: is a directory, not a log path")
+            raise LogError(path=p, problem="is a directory, not a log path")
         if p.exists() or p.is_symlink():
-            raise LogError(f"{p}: exists ({what}); a ride never replaces a file: choose another path")
+            raise LogError(path=p, problem=f"exists ({what}); a ride never replaces a file: choose another path")
 
 
 class _Out:
@@ -173,7 +173,7 @@ class RideLogWriter:
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
-            raise LogError(f"{self.path.parent}: cannot create the log's folder: {exc.strerror or exc}") from None
+            raise LogError(path=self.path.parent, problem=f"cannot create the log's folder: {exc.strerror or exc}") from None
         codec = {"none": None, "lz4": foxglove.mcap.MCAPCompression.Lz4, "zstd": foxglove.mcap.MCAPCompression.Zstd}
         options = foxglove.mcap.MCAPWriteOptions(compression=codec[compression], profile=fmt.PROFILE, chunk_size=None)
         self._sdk = foxglove
@@ -185,7 +185,7 @@ class RideLogWriter:
                                             writer_options=options)
         except Exception as exc:  # noqa: BLE001 -- the SDK reports OS errors as its own exception types
             logging.getLogger("foxglove").removeHandler(self._reports)
-            raise LogError(f"{self.path}: cannot open for writing ({exc})") from None
+            raise LogError(path=self.path, problem=f"cannot open for writing ({exc})") from None
         self._closed = False
         self._failed: str | None = None
         self._begun = False
@@ -506,13 +506,13 @@ class RideLogWriter:
     # -- errors and closing ----------------------------------------------------------------
     def _check_open(self) -> None:
         if self._closed:
-            raise LogError(f"{self.path}: the log writer is closed")
+            raise LogError(path=self.path, problem="the log writer is closed")
         if self._failed is not None:
-            raise LogError(f"{self.path}: cannot write the log ({self._failed})")
+            raise LogError(path=self.path, problem=f"cannot write the log ({self._failed})")
 
     def _fail(self, exc: Exception) -> None:
         self._failed = str(exc) or type(exc).__name__
-        raise LogError(f"{self.path}: cannot write the log ({self._failed})") from None
+        raise LogError(path=self.path, problem=f"cannot write the log ({self._failed})") from None
 
     def _guard(self, fn, *args, **kwargs):
         try:
@@ -551,7 +551,7 @@ class RideLogWriter:
                 os.truncate(self.path, self._whole_bytes)
             except OSError:
                 pass
-            raise LogError(f"{self.path}: cannot write the log ({self._failed})")
+            raise LogError(path=self.path, problem=f"cannot write the log ({self._failed})")
         if completion.complete:
             self._rename()
         return self.path
@@ -566,9 +566,9 @@ class RideLogWriter:
                 os.link(src, dst)  # fails if dst exists: no clobbering
                 os.unlink(src)
         except FileExistsError:
-            raise LogError(f"{dst}: appeared while the ride ran; its log stays at {src}") from None
+            raise LogError(path=dst, problem=f"appeared while the ride ran; its log stays at {src}") from None
         except OSError as exc:
             if self._overwrite or dst.exists():
-                raise LogError(f"{src}: cannot rename to {dst}: {exc.strerror or exc}") from None
+                raise LogError(path=src, problem=f"cannot rename to {dst}: {exc.strerror or exc}") from None
             os.replace(src, dst)  # a file system without hard links
         self.path = dst

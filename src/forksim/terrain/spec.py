@@ -322,16 +322,19 @@ def preset_names() -> tuple[str, ...]:
     return resources.preset_names("terrains")
 
 
-def load_preset(name_or_path: str) -> TerrainSpec:
-    """A preset by name (terrains/<name>.toml) or a TOML file by path, parsed and checked."""
+def load_preset(name_or_path: str, *, source: str = "terrain", key: str = "preset") -> TerrainSpec:
+    """A preset by name (terrains/<name>.toml) or a TOML file by path, parsed and checked. A name
+    that is no shipped preset is a TerrainError with `source` and `key` saying where the name was
+    given (a ride's config: "ride", "terrain") and the shipped names as its `choices`."""
     s = str(name_or_path)
     if s.endswith(".toml") or "/" in s or "\\" in s:
         path = pathlib.Path(s)
     else:
         path = resources.preset_path("terrains", s)
         if path is None:
-            raise TerrainError(f"terrain preset {s!r}: not found among the shipped presets; "
-                               f"choose from {', '.join(preset_names())} or give a .toml path",
+            raise TerrainError(source=source, key=key,
+                               problem=f"{s!r} is not a shipped terrain preset; choose from "
+                                       f"{', '.join(preset_names())} or give a .toml path",
                                choices=preset_names())
     data = schema.read_toml(path, error=TerrainError, what="terrain file")
     return parse_spec(data, source=str(path), default_name=path.stem)
