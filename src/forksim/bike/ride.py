@@ -76,26 +76,28 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
 
 
 def check_log_path(log_path) -> None:
-    """Refuse, before any ride, a log path the CLI's --out would refuse: the same checks
-    (forksim.outputs.output_file for a log: a folder, a parent that is a file, an unwritable
-    folder, a name not ending in .mcap; a name ending in .partial.mcap, which is what a log is
-    called until its ride has finished; forksim.log.writer.check_new_log: a log or partial log that
-    exists). A name is the library's OutputError here (the CLI makes its own usage line of it)."""
+    """Refuse, before any ride, a log path the CLI's --out would refuse, in one OutputError line
+    (LogError for a log that exists): a name that does not end in .mcap, or ends in .partial.mcap
+    (what a log is called until its ride has finished), checked before anything is made; then
+    forksim.outputs.output_file's checks for a log (a folder, a parent that is a file, a folder
+    that cannot be written) and forksim.log.writer.check_new_log's (a log or partial log that
+    exists: a ride never replaces a file)."""
     import os
+    import pathlib
 
     from forksim import outputs
-    from forksim.errors import OutputError, UsageError
+    from forksim.errors import OutputError
     from forksim.log.writer import check_new_log
 
     if not isinstance(log_path, (str, os.PathLike)):
         raise TypeError(f"run_ride: log_path must be a path (str or os.PathLike) or None, got {log_path!r}")
-    try:
-        outputs.output_file(log_path, replace=True, suffixes=(".mcap",), what="log")  # a log: check_new_log's rule
-    except UsageError as exc:
-        raise OutputError(str(log_path), exc.problem) from None
-    if os.fspath(log_path).endswith(".partial.mcap"):
-        raise OutputError(str(log_path), "a name ending in .partial.mcap is what a ride's log is called until it "
-                                         "has finished; give the finished log's name")
+    name = pathlib.Path(log_path).name
+    if name.lower() == ".mcap" or not name.lower().endswith(".mcap"):
+        raise OutputError(os.fspath(log_path), "a log's name ends in .mcap, after a name (e.g. ride.mcap)")
+    if name.endswith(".partial.mcap"):
+        raise OutputError(os.fspath(log_path), "a name ending in .partial.mcap is what a ride's log is called "
+                                               "until it has finished; give the finished log's name")
+    outputs.output_file(log_path, replace=True, what="log")     # a log's existence: check_new_log's rule
     check_new_log(log_path)
 
 

@@ -200,9 +200,12 @@ def main(argv: list[str]) -> int:
                 print(f"  sensitivity: {row['input']} = {row['value']:g}: {len(row['changed'])} of "
                       f"{row['verdicts']} verdicts change")
         print(f"report: {paths['html']}  (also {paths['markdown']}, {paths['json']})")
+    # the whole report is written first (what was written stays); a failed ride or a failed metric
+    # audit then makes the run's status 1, each with its line; a convergence ride that failed is a
+    # finding of the table (its line above), not the comparison's failure
     if failed:
         print(f"forksim compare: {failed} ride(s) failed; see the report", file=sys.stderr)
     if suite.meta["failed_audits"]:
         print(f"forksim compare: {suite.meta['failed_audits']} metric audit(s) failed; see the report",
               file=sys.stderr)
-    return 0
+    return 1 if failed or suite.meta["failed_audits"] else 0

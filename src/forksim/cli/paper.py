@@ -54,7 +54,9 @@ def main(argv: list[str]) -> int:
     ap.add_argument("--params", metavar="FILE", type=input_path, help="damper params TOML (default: the set of --reading)")
     ap.add_argument("--model", choices=("literal", "cavitation"), default="literal",
                     help="the paper's literal oil model, or oil floored near its vapour pressure")
-    ap.add_argument("--integrator", choices=("fast", "reference"), default="fast")
+    ap.add_argument("--integrator", choices=("fast", "reference"), default="fast",
+                    help="fast: the compiled implicit integrator (default); reference: scipy's Radau at "
+                         "rtol 1e-8, the check the fast one is tested against (about 40 times slower)")
     ap.add_argument("--out", default="logs/paper", metavar="DIR", help="folder for fig9.png (default logs/paper)")
     ap.add_argument("--csv", metavar="FILE.csv", help="write the time series as CSV")
     ap.add_argument("--json", action="store_true", help="print the summary as JSON")

@@ -25,7 +25,7 @@ def _parser():
         return flag_type(RideConfig, field, scale=scale)
 
     ap = Parser(prog="forksim ride", description=__doc__)
-    ap.add_argument("--terrain", default=d.terrain, type=input_path, help=f"preset name or .toml path (default {d.terrain})")
+    ap.add_argument("--terrain", default=d.terrain, help=f"preset name or .toml path (default {d.terrain})")
     ap.add_argument("--fork", default=d.fork,
                     help="damper: auto, auto-onset, auto-noqr, rigid, linear, two-stage, lockout, electronic, "
                          "a shipped tuned set (<damper>-tuned, e.g. linear-tuned: forksim compare --tuned) or "
@@ -48,6 +48,9 @@ def _parser():
                     help=f"fork travel (default {d.travel_m * 1000:g})")
     ap.add_argument("--sag", type=bounded("sag_fraction"), default=d.sag_fraction,
                     help=f"sag fraction of travel (default {d.sag_fraction:g})")
+    ap.add_argument("--rider-mass-kg", type=bounded("rider_mass_kg"), default=d.rider_mass_kg,
+                    help=f"rider mass: the rider model's masses and the air spring's sag setup scale with it "
+                         f"(default {d.rider_mass_kg:g})")
     ap.add_argument("--spring", choices=("air", "coil"), default=d.spring, help=f"main spring (default {d.spring})")
     ap.add_argument("--fork-friction-n", type=bounded("fork_friction_n"), default=d.fork_friction_n,
                     help=f"fork seal + bushing sliding friction; break-out is 1.6 times it (default {d.fork_friction_n:g})")
@@ -105,10 +108,12 @@ def _tuned(summary: dict) -> str:
     return f" (tuned set {summary['tuned_set']})" if summary.get("tuned_set") else ""
 
 
-def _format(summary: dict, log_path: str | None) -> str:
+def _format(summary: dict, log_path: str | None, terrain: str | None = None) -> str:
+    """The summary as text; `terrain`: the course as the user named it (a shipped file found by a
+    relative path is shown as given, not as its installed path), else the summary's."""
     s = summary
     lines = [
-        f"ride: {s['terrain']}, fork {s['fork']}{_tuned(s)}, seed {s['seed']}, {'planar' if s['planar'] else '3-D'}",
+        f"ride: {terrain or s['terrain']}, fork {s['fork']}{_tuned(s)}, seed {s['seed']}, {'planar' if s['planar'] else '3-D'}",
         f"  distance        {s['distance_m']:8.1f} m in {s['duration_s']:.1f} s (mean {s['mean_speed_m_s']:.2f} m/s)",
         f"  upright         {'yes' if s['upright'] else 'NO'} (max |lean| {s['max_abs_lean_deg']:.1f} deg)",
         f"  on course       {'yes' if s['on_course'] else 'NO'} (max |offset| {s['max_abs_lateral_offset_m']:.2f} m)",
@@ -167,12 +172,13 @@ def main(argv: list[str]) -> int:
         raise UsageError(f"{args.out}: a name ending in .partial.mcap is what a ride's log is called until it "
                          "has finished; give the finished log's name", "--out")
     fork, params = _fork_and_params(args)
-    config = RideConfig(terrain=args.terrain, seed=args.seed, fork=fork, params=params,
+    terrain = input_path(args.terrain)      # a relative path naming a shipped file: that file
+    config = RideConfig(terrain=terrain, seed=args.seed, fork=fork, params=params,
                         spring=args.spring, sag_fraction=args.sag, travel_m=args.travel_mm / 1000.0,
                         posture=args.posture, cadence_rpm=args.cadence_rpm, power_w=args.power_w,
                         speed_m_s=args.speed_m_s, duration_s=args.duration_s, planar=args.planar,
                         start_x_m=args.start_x_m, fork_friction_n=args.fork_friction_n,
-                        tyre_pressure_bar=args.tyre_pressure_bar)
+                        tyre_pressure_bar=args.tyre_pressure_bar, rider_mass_kg=args.rider_mass_kg)
     with resolving("--terrain"):
         config.terrain_spec()
     with resolving("--fork"):
@@ -183,7 +189,7 @@ def main(argv: list[str]) -> int:
         from forksim.log.writer import check_new_log
 
         log_path = args.out or default_log_name(config, fork_name=args.fork)
-        outputs.output_file(log_path, inputs=[args.params, *_shipped_inputs(args.terrain)],
+        outputs.output_file(log_path, inputs=[args.params, *_shipped_inputs(terrain)],
                             flag="--out" if args.out else None, replace=True,   # a log: check_new_log's rule
                             suffixes=(".mcap",), what="log")
         check_new_log(log_path)
@@ -193,7 +199,7 @@ def main(argv: list[str]) -> int:
     try:
         result = run_ride(config, log_path=log_path, progress=not args.no_progress)
     except SetupError as exc:      # raised while the ride is set up, before its log is opened
-        words = exc.describe(sag="--sag", travel="--travel-mm", rider=None)
+        words = exc.describe(sag="--sag", travel="--travel-mm", rider="--rider-mass-kg")
         if exc.working_sag is not None:     # the flag's value is out of the range this fork can take
             raise UsageError(words, "--sag") from None
         error = ParameterError(f"equal setup: {words}")
@@ -212,7 +218,7 @@ def main(argv: list[str]) -> int:
 
         print(strict_json({**summary, "log": log_path}))
     else:
-        print(_format(summary, log_path))
+        print(_format(summary, log_path, terrain=args.terrain))
     return 0
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import pathlib
+import sys
 
 from forksim import outputs
 from forksim.cli.common import Parser, dask_address, dask_client, exclusive, input_path, workers
@@ -71,7 +72,7 @@ def main(argv: list[str]) -> int:
     s = res.summary
     if args.json:
         print(json.dumps(s, default=str))
-        return 0
+        return _status(s, out)
     ran = (f" on {s['executor']} ({_count(s['workers'], 'worker')})" if s["workers"]
            else "")     # every case came from the cache: nothing ran, no executor to name
     print(f"{spec.name}: {_count(s['cases'], 'case')}, {s['computed']} computed, {s['cached']} from cache, "
@@ -88,7 +89,17 @@ def main(argv: list[str]) -> int:
     else:
         print(f"Pareto designs: {front}")
     print(f"results: {out}/cases.csv, {out}/designs.csv, plots in {out}")
-    return 0
+    return _status(s, out)
+
+
+def _status(summary: dict, out: pathlib.Path) -> int:
+    """The sweep's exit status once its tables and plots are written (they stay): 1, with one
+    stderr line, when a case failed (its error is in cases.csv), else 0."""
+    n = summary["failed_cases"]
+    if not n:
+        return 0
+    print(f"forksim sweep: {_count(n, 'case')} failed; see {out}/cases.csv (its error column)", file=sys.stderr)
+    return 1
 
 
 def sweep_files(spec) -> tuple[str, ...]:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import os
 import pathlib
 from typing import Any
 
@@ -30,6 +31,7 @@ from forksim import outputs
 from forksim.compare import dampers as D
 from forksim.compare import figures as F
 from forksim.compare.metrics import all_metrics, metric
+from forksim.compare.sensitivity import SensitivityResult
 from forksim.compare.stats import Stat
 from forksim.compare.suite import SuiteResult
 from forksim.compare.convergence import ABS_FLOOR, REL_TOL, failing_metrics, read_summary as read_convergence
@@ -239,9 +241,21 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
 
     sensitivity: a forksim.compare.sensitivity.SensitivityResult to show (forksim compare
     --sensitivity). The convergence table (benchmarks/bench_convergence.py) is linked when it was
-    written into out_dir."""
-    out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    written into out_dir.
+
+    out_dir is checked as `forksim compare --out` checks it, before anything is made
+    (forksim.outputs.output_dir with REPORT_FILES: a folder holding a report.md, results.json, ...
+    that forksim did not write there is refused, OutputError); the folder's .forksim-output marker
+    then lists the report's files, so a later run (or `forksim compare --out`) may write them again."""
+    if not isinstance(suite, SuiteResult):
+        raise TypeError(f"write_report: suite must be a forksim.compare.suite.SuiteResult (what run_suite "
+                        f"returns), got {type(suite).__name__}")
+    if not isinstance(out_dir, (str, os.PathLike)):
+        raise TypeError(f"write_report: out_dir must be a folder path (str or os.PathLike), got {out_dir!r}")
+    if sensitivity is not None and not isinstance(sensitivity, SensitivityResult):
+        raise TypeError(f"write_report: sensitivity must be a forksim.compare.sensitivity.SensitivityResult "
+                        f"or None, got {type(sensitivity).__name__}")
+    out = outputs.output_dir(out_dir, files=REPORT_FILES)
     figs = F.Figures(out)
     h: list[str] = []  # HTML body parts
     md: list[str] = []

@@ -225,6 +225,44 @@ def dyno_task(damper: str, params: Mapping[str, Any] | None = None):
 
 # ---- the suite ---------------------------------------------------------------------------------
 
+def check_seeds(seeds: Iterable[Any]) -> list[int]:
+    """The suite's seeds as ints, each held to RideConfig's own rule for a seed (an integer >= 0);
+    else a ParameterError naming the first bad one, before any ride."""
+    import numbers
+
+    from forksim import schema
+    from forksim.bike.config import RideConfig
+
+    rule = schema.rule_of(RideConfig, "seed")
+    out = []
+    for i, k in enumerate(seeds):
+        value = int(k) if isinstance(k, numbers.Integral) and not isinstance(k, bool) else k
+        problem = rule.problem(value)
+        if problem:
+            raise ParameterError(source="run_suite", key=f"seeds[{i}]", problem=problem)
+        out.append(value)
+    return out
+
+
+def check_dampers(dampers: Sequence[str], params: Mapping[str, Mapping[str, Any]] | None = None) -> None:
+    """Refuse, before any ride, a damper the suite cannot ride: each is built once here by the
+    registry (forksim.fork.registry.make_damper: an unknown name, a class path that names nothing,
+    a class that breaks the Damper protocol), with its params table where it has one; a tuned set
+    (`linear-tuned`) needs its table in `params`."""
+    from forksim.fork.registry import make_damper
+
+    for d in dampers:
+        if not isinstance(d, str) or not d:
+            raise ParameterError(source="run_suite", key="dampers",
+                                 problem=f"each damper must be a name or 'package.module:Class', got {d!r}")
+        table = (params or {}).get(d)
+        if D.is_tuned(d) and table is None:
+            raise ParameterError(source="run_suite", key="params",
+                                 problem=f"damper '{d}': a tuned set rides with its tuned params, none given "
+                                         f"(forksim.compare.tuned.shipped_params('{d}') gives a shipped set's)")
+        make_damper(D.base_damper(d), dict(table) if table is not None else None)
+
+
 def run_suite(scens: Sequence[Scenario], dampers: Sequence[str], seeds: Sequence[int], *,
               workers: int = 1, dask_address: str | None = None, client: Any = None, dyno: bool = True,
               progress: bool = True, ride: Callable[..., RunRecord] = ride_scenario,
@@ -241,8 +279,10 @@ def run_suite(scens: Sequence[Scenario], dampers: Sequence[str], seeds: Sequence
 
     from forksim.parallel.executors import make_executor
 
+    seeds = check_seeds(seeds)
     if not scens or not dampers or not seeds:
         raise ParameterError("the suite needs at least one scenario, one damper and one seed")
+    check_dampers(dampers, params)
     executor = make_executor(workers, dask_address, client)
     # Longest rides first, so the last to finish are short ones (better packing).
     rides = sorted(((s, d, int(k)) for s in scens for d in dampers for k in seeds), key=lambda x: -x[0].duration_s)
