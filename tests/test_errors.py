@@ -79,8 +79,8 @@ def test_a_damper_error_names_the_partial_log_it_kept():
 
     e = DamperError("mypkg.dampers:Raises", 1.0, "advance() raised RuntimeError: stuck", log_path="logs/x.partial.mcap")
     assert e.log_path == "logs/x.partial.mcap"
-    assert str(e) == ("damper mypkg.dampers:Raises failed at t = 1.0000 s: advance() raised RuntimeError: stuck "
-                      "(the log so far: logs/x.partial.mcap)")
+    assert str(e) == ("damper mypkg.dampers:Raises failed at t = 1.0000 s: advance() raised RuntimeError: stuck; "
+                      "the log so far: logs/x.partial.mcap")
     assert DamperError("d", 1.0, "x").log_path is None and "log so far" not in str(DamperError("d", 1.0, "x"))
 
 

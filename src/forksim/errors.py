@@ -150,7 +150,7 @@ class DamperError(ForksimError):
         self.cause = cause
         self.telemetry = telemetry
         self.log_path = None if log_path is None else str(log_path)
-        kept = f" (the log so far: {self.log_path})" if self.log_path is not None else ""
+        kept = f"; the log so far: {self.log_path}" if self.log_path is not None else ""
         super().__init__(f"damper {damper} failed at t = {time_s:.4f} s: {cause}{kept}")
 
 

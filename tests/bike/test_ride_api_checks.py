@@ -44,6 +44,12 @@ def test_a_log_path_the_cli_refuses_is_refused_before_the_ride_and_nothing_is_ma
     assert list(tmp_path.iterdir()) == []          # not even the logs/ folder
 
 
+def test_a_folder_as_the_log_path_is_refused_as_a_folder(tmp_path):
+    with pytest.raises(OutputError, match="is a folder; give the log's file path in it"):
+        run_ride(RideConfig(terrain="flat", duration_s=0.1), log_path=tmp_path, progress=False)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_an_existing_log_is_refused_before_the_ride(tmp_path):
     path = tmp_path / "x.mcap"
     path.write_bytes(b"mine")
@@ -66,7 +72,7 @@ def test_a_failed_damper_says_where_its_partial_log_went(tmp_path):
         run_ride(RideConfig(terrain="flat", fork=f"{__name__}:RaisesAtHalfASecond", duration_s=1.0),
                  log_path=path, progress=False)
     e = caught.value
-    assert e.log_path == str(partial_path(path)) and str(e).endswith(f"(the log so far: {e.log_path})")
+    assert e.log_path == str(partial_path(path)) and str(e).endswith(f"; the log so far: {e.log_path}")
     log = forksim.log.read(e.log_path)       # the log it names is there and reads
     assert log.completion.outcome == "failed" and log.channels["/fork"]["t_s"][-1] <= e.time_s
     with pytest.raises(DamperError) as unlogged:         # no log: nothing to name

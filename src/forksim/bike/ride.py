@@ -77,7 +77,7 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
 
 def check_log_path(log_path) -> None:
     """Refuse, before any ride, a log path the CLI's --out would refuse, in one OutputError line
-    (LogError for a log that exists): a name that does not end in .mcap, or ends in .partial.mcap
+    (LogError for a log that exists): a folder, a name that does not end in .mcap, or ends in .partial.mcap
     (what a log is called until its ride has finished), checked before anything is made; then
     forksim.outputs.output_file's checks for a log (a folder, a parent that is a file, a folder
     that cannot be written) and forksim.log.writer.check_new_log's (a log or partial log that
@@ -92,6 +92,8 @@ def check_log_path(log_path) -> None:
     if not isinstance(log_path, (str, os.PathLike)):
         raise TypeError(f"run_ride: log_path must be a path (str or os.PathLike) or None, got {log_path!r}")
     name = pathlib.Path(log_path).name
+    if pathlib.Path(log_path).is_dir():
+        raise OutputError(os.fspath(log_path), "is a folder; give the log's file path in it (e.g. ride.mcap)")
     if name.lower() == ".mcap" or not name.lower().endswith(".mcap"):
         raise OutputError(os.fspath(log_path), "a log's name ends in .mcap, after a name (e.g. ride.mcap)")
     if name.endswith(".partial.mcap"):
