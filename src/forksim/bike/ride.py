@@ -58,8 +58,8 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
     fast: ForkCoupling's compiled mode where it has one (None, the default), never (False: the
     Python mode, which gives the same arrays), or required (True).
     progress: a bar on stderr while the ride steps, when stderr is a terminal (forksim.progress).
-    log_path is checked before anything rides (check_log_path): a name that does not end in .mcap,
-    or a log (or its partial log) that exists, is refused in one line.
+    log_path is checked before anything rides (check_log_path): a folder, a name that does not end
+    in .mcap, or a log (or its partial log) that exists, is refused in one line.
     """
     if log_path is not None:
         check_log_path(log_path)
@@ -76,12 +76,12 @@ def run_ride(config: RideConfig, *, log_path=None, progress: bool = True,
 
 
 def check_log_path(log_path) -> None:
-    """Refuse, before any ride, a log path the CLI's --out would refuse, in one OutputError line
-    (LogError for a log that exists): a folder, a name that does not end in .mcap, or ends in .partial.mcap
-    (what a log is called until its ride has finished), checked before anything is made; then
-    forksim.outputs.output_file's checks for a log (a folder, a parent that is a file, a folder
-    that cannot be written) and forksim.log.writer.check_new_log's (a log or partial log that
-    exists: a ride never replaces a file)."""
+    """Refuse, before any ride, a log path the CLI's --out would refuse, in one line: a folder, a
+    name that does not end in .mcap or ends in .partial.mcap (what a log is called until its ride
+    has finished), all OutputError and checked before anything is made; then
+    forksim.outputs.output_file's checks for a log (a parent that is a file, a folder that cannot
+    be written) and forksim.log.writer.check_new_log's (a log or partial log that exists, LogError:
+    a ride never replaces a file)."""
     import os
     import pathlib
 
