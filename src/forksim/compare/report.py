@@ -240,8 +240,9 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
     """Write report.html, report.md (+ figures/) and results.json into out_dir; return their paths.
 
     sensitivity: a forksim.compare.sensitivity.SensitivityResult to show (forksim compare
-    --sensitivity). The convergence table (benchmarks/bench_convergence.py) is linked when it was
-    written into out_dir.
+    --sensitivity). The convergence table (forksim compare --convergence, or
+    benchmarks/bench_convergence.py) is linked when it was written into out_dir, and the verdicts
+    resting on its failing metrics are marked (STEP_MARK; `step_sensitive` in results.json).
 
     out_dir is checked as `forksim compare --out` checks it, before anything is made
     (forksim.outputs.output_dir with REPORT_FILES: a folder holding a report.md, results.json, ...
