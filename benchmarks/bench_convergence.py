@@ -12,8 +12,8 @@ failing metric settles, and which step first agrees with the finest within the r
 Rides each (scenario, damper) of the edge and drop scenarios (seed 0) at the three steps of
 forksim.compare.convergence.STEPS_S (RideConfig.dt_s), applies its rule (3 %, or the unit's
 absolute floor near zero; counts equal) and writes `convergence.md` and `convergence.json`
-into --out (default logs/compare, where `forksim compare` writes its report, which links the
-table). Exit status 1 when a metric fails, 0 when all pass. `run(quick)` is the entry point of
+into --out (default logs/compare; a report links only the table its own run wrote, `forksim
+compare --convergence`). Exit status 1 when a metric fails, 0 when all pass. `run(quick)` is the entry point of
 benchmarks/bench.py: its rows are the counts and the CPU time (quick: the 10 cm edge at 6 m/s,
 two dampers).
 """

@@ -104,14 +104,24 @@ class SwitchingDamper(LinearDamper):
         return (8.0 if self.stiff else 1.0) * super().rate_sensitivity_n_s_m()
 
 
-@pytest.mark.parametrize("smooth", [False, True], ids=["switching", "steady"])
-def test_a_law_switched_in_sense_is_named_once_where_the_step_applied_another(smooth, caplog):
-    """A sensing damper without predict(): a law switched in sense() is the law of that step's
-    advance, while the step's force was set before it; the ride says so once (the first such step),
-    and says nothing for a damper that keeps its law."""
+class PredictingSwitchingDamper(SwitchingDamper):
+    """The same, with predict(): the end of the step under the law it has when asked."""
+
+    def predict(self, dt_s, travel_m, rate_m_s):
+        k = 8.0 if self.stiff else 1.0
+        return k * self.params.damping_n_s_m * rate_m_s, k * self.params.damping_n_s_m
+
+
+@pytest.mark.parametrize("cls, smooth", [("SwitchingDamper", False), ("SwitchingDamper", True),
+                                         ("PredictingSwitchingDamper", False)],
+                         ids=["switching", "steady", "switching-predicted"])
+def test_a_law_switched_in_sense_is_named_once_where_the_step_applied_another(cls, smooth, caplog):
+    """A sensing damper, with or without predict(): a law switched in sense() is the law of that
+    step's advance, while the step's force was set before it; the ride says so once (the first such
+    step), and says nothing for a damper that keeps its law."""
     from forksim.bike.ride import run_ride
 
-    cfg = RideConfig(terrain="square-edges", fork=f"{__name__}:SwitchingDamper", params={"smooth": smooth},
+    cfg = RideConfig(terrain="square-edges", fork=f"{__name__}:{cls}", params={"smooth": smooth},
                      start_x_m=64.0, duration_s=1.5, speed_m_s=6.0)
     with caplog.at_level("WARNING", logger="forksim"):
         run_ride(cfg, progress=False, log_path=None)
@@ -119,4 +129,4 @@ def test_a_law_switched_in_sense_is_named_once_where_the_step_applied_another(sm
     if smooth:
         assert lines == []
     else:
-        assert len(lines) == 1 and "SwitchingDamper" in lines[0] and "docs/fork.md" in lines[0]
+        assert len(lines) == 1 and cls in lines[0] and "docs/fork.md" in lines[0]

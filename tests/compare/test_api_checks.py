@@ -83,3 +83,19 @@ def test_run_suite_takes_numpy_and_range_seeds_as_ints():
 
     assert check_seeds(range(2)) == [0, 1] and check_seeds(np.arange(3)) == [0, 1, 2]
     assert all(type(k) is int for k in check_seeds(np.arange(3)))
+
+
+@pytest.mark.parametrize("dampers,seeds,words", [
+    (["linear"], 3, "seeds must be a sequence of ints (range(3), not 3)"),
+    ("linear", [0], "dampers must be a sequence of names (['linear'], not 'linear')"),
+])
+def test_run_suite_refuses_a_bare_count_or_name_as_a_type_error(dampers, seeds, words):
+    with pytest.raises(TypeError) as ei:
+        forksim.run_suite(forksim.scenarios()[:1], dampers, seeds=seeds, progress=False, ride=never_ride)
+    assert words in str(ei.value)
+
+
+def test_run_suite_takes_a_shipped_scenario_by_name():
+    suite = forksim.run_suite(["edge-5cm-3ms"], ["linear"], seeds=[0], progress=False, dyno=False)
+    assert [(r.scenario, r.error) for r in suite.runs] == [("edge-5cm-3ms", None)]
+    assert suite.scenarios[0]["name"] == "edge-5cm-3ms" and suite.runs[0].metrics["peak_fork_force_n"] > 0

@@ -77,7 +77,8 @@ def test_convergence_rides_the_impacts_and_the_report_links_its_table(tmp_path, 
     # the edge (not the climb) at the three steps, each damper: one row per metric per pair
     assert table["meta"]["rides"] == 6 and {c["scenario"] for c in table["checks"]} == {"edge-5cm-3ms"}
     assert {c["damper"] for c in table["checks"]} == {"linear", "auto"}
-    assert data["convergence"]["checked"] == table["summary"]["checked"] > 0
+    assert data["convergence"]["checked"] == table["summary"]["checked"] == len(table["checks"]) > 0
+    assert all(any(v is not None for v in c["values"]) for c in table["checks"])   # the rows it counts
     assert "[The table](convergence.md)" in (out / "report.md").read_text()
     assert "step_sensitive" in json.loads((out / "results.json").read_text())["verdicts"][0]
 
@@ -86,5 +87,5 @@ def test_convergence_needs_an_impact_scenario(tmp_path, capsys):
     rc = cli.main(["compare", "--scenario", "climb-seated", "--convergence", "--out", str(tmp_path / "x")])
     assert rc == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--convergence: none of the chosen scenarios is an edge or a drop" in err[0]
+    assert len(err) == 1 and "--convergence: none of the chosen scenarios' courses has a feature" in err[0]
     assert not (tmp_path / "x").exists()

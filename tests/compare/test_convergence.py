@@ -52,17 +52,21 @@ def _tiny_suite():
     return SuiteResult([{"name": "edge", "description": "an edge"}], ["linear", "auto"], [0], runs)
 
 
-def test_the_report_links_the_table_written_beside_it(tmp_path):
+def test_the_report_links_its_own_runs_table_and_no_other(tmp_path):
     from forksim.compare.report import write_report
 
     paths = write_report(_tiny_suite(), tmp_path / "without")
     html = open(paths["html"], encoding="utf-8").read()
-    assert "No convergence table beside this report" in html and 'href="convergence.md"' not in html
+    assert "Not run with this report: forksim compare --convergence" in html and 'href="convergence.md"' not in html
     out = tmp_path / "with"
     cs = C.checks({1e-3: [_rec(1000.0)], 5e-4: [_rec(1020.0)], 2.5e-4: [_rec(1060.0)]},
                   [metric("peak_fork_force_n"), metric("bottom_outs")])
     C.write_table(cs, out)
-    paths = write_report(_tiny_suite(), out)
+    # a table another run left in the folder is not this report's: not linked, nothing marked
+    stale = write_report(_tiny_suite(), out)
+    assert 'href="convergence.md"' not in open(stale["html"], encoding="utf-8").read()
+    assert "convergence" not in json.loads(open(stale["json"], encoding="utf-8").read())
+    paths = write_report(_tiny_suite(), out, convergence=C.summary(cs))
     html = open(paths["html"], encoding="utf-8").read()
     md = open(paths["markdown"], encoding="utf-8").read()
     assert 'href="convergence.md"' in html and "[The table](convergence.md)" in md
@@ -79,7 +83,7 @@ def test_the_report_marks_a_verdict_resting_on_a_metric_the_step_moves(tmp_path)
     moving, steady = tmp_path / "moving", tmp_path / "steady"
     C.write_table(C.checks({1e-3: [_rec(1000.0)], 5e-4: [_rec(1020.0)], 2.5e-4: [_rec(1060.0)]}, ms), moving)
     C.write_table(C.checks({1e-3: [_rec(1000.0)], 5e-4: [_rec(1001.0)], 2.5e-4: [_rec(1002.0)]}, ms), steady)
-    paths = write_report(_tiny_suite(), moving)
+    paths = write_report(_tiny_suite(), moving, convergence=C.read_summary(moving))
     md = open(paths["markdown"], encoding="utf-8").read()
     panel = md[md.index("**auto vs linear**"):]
     row = next(line for line in panel.splitlines() if line.startswith("| edge |"))
@@ -87,6 +91,6 @@ def test_the_report_marks_a_verdict_resting_on_a_metric_the_step_moves(tmp_path)
     verdicts = json.loads(open(paths["json"], encoding="utf-8").read())["verdicts"]
     force = [v for v in verdicts if v["metric"] == "peak_fork_force_n"]
     assert force and all(v["step_sensitive"] for v in force) and force[0]["verdict"] == "win"
-    paths = write_report(_tiny_suite(), steady)
+    paths = write_report(_tiny_suite(), steady, convergence=C.read_summary(steady))
     assert STEP_MARK not in open(paths["markdown"], encoding="utf-8").read()
     assert not any(v["step_sensitive"] for v in json.loads(open(paths["json"], encoding="utf-8").read())["verdicts"])

@@ -185,3 +185,15 @@ def test_a_report_without_a_subject_says_why_it_has_no_verdicts(tmp_path):
     assert "this comparison rode none of them (dampers: linear, auto-noqr)" in glance
     doc = open(paths["html"], encoding="utf-8").read()
     assert "<title>forksim: linear and auto-noqr compared</title>" in doc and "No verdicts:" in doc
+
+
+def test_a_report_pairing_a_shipped_subject_with_tuned_sets_only_says_so(tmp_path):
+    # auto (as shipped) beside linear-tuned: an as-shipped subject is judged against as-shipped dampers
+    full = _suite()
+    runs = [RunRecord(r.scenario, "linear-tuned" if r.damper == "linear" else r.damper, r.seed, r.metrics,
+                      error=r.error) for r in full.runs if r.damper in ("linear", "auto")]
+    suite = SuiteResult(full.scenarios, ["auto", "linear-tuned"], full.seeds, runs, full.dyno, full.meta)
+    assert suite.verdicts == []
+    md = open(write_report(suite, tmp_path)["markdown"], encoding="utf-8").read()
+    assert "No verdicts: an as-shipped subject is judged against the as-shipped dampers" in md
+    assert "failed rides" not in md[md.index("No verdicts"):md.index("No verdicts") + 400]

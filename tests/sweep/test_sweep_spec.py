@@ -189,3 +189,15 @@ sampler = "grid"
     d = RideConfig()
     base = expand(load(_write(tmp_path, GOOD.replace('evaluator = "dyno"', 'evaluator = "ride"'))))[0].config
     assert (base["fork"]["friction_n"], base["tyre"]["pressure_bar"]) == (d.fork_friction_n, d.tyre_pressure_bar)
+
+
+@pytest.mark.parametrize("spec, path, value", [("linear", "damper.damping_n_s_m", -1.0),
+                                               ("auto", "damper.cn.preload_n", -1.0),
+                                               ("lockout", "damper.blowoff_force_n", -1.0)])
+def test_a_damper_value_out_of_bounds_is_named_by_its_sweep_path(tmp_path, spec, path, value):
+    text = GOOD.replace('"damper.spec" = "linear"', f'"damper.spec" = "{spec}"').replace(
+        '"damper.damping_n_s_m" = { min = 500.0, max = 2000.0, n = 3 }', f'"{path}" = {{ values = [{value}] }}')
+    with pytest.raises(ParameterError) as ei:
+        expand(load(_write(tmp_path, text)))
+    msg = str(ei.value)
+    assert f"scenario 'base': {path}: must be in" in msg and "Params:" not in msg

@@ -122,11 +122,11 @@ def main(argv: list[str]) -> int:
         with resolving("--damper"):
             check_fork(d)
     if args.convergence:
-        from forksim.compare.convergence_runs import IMPACT_PREFIXES, impact_scenarios
+        from forksim.compare.convergence_runs import IMPACT_FEATURES, impact_scenarios
 
         if not impact_scenarios(chosen):
-            raise UsageError(f"none of the chosen scenarios is an edge or a drop (a name starting "
-                             f"{' or '.join(IMPACT_PREFIXES)}), which the convergence table covers", "--convergence")
+            raise UsageError(f"none of the chosen scenarios' courses has a feature the convergence table "
+                             f"covers ({', '.join(IMPACT_FEATURES)})", "--convergence")
     n_seeds = args.seeds if args.seeds is not None else (1 if args.quick else DEFAULT_SEEDS)
     workers = args.workers if args.workers is not None else (os.cpu_count() or 1)
     seeds = list(range(args.first_seed, args.first_seed + n_seeds))
@@ -163,13 +163,12 @@ def main(argv: list[str]) -> int:
         if all(r.error is not None for r in suite.runs):
             raise ForksimError(f"every ride failed; the first: {suite.runs[0].scenario}/{suite.runs[0].damper}: "
                                f"{suite.runs[0].error}")
-        table = None
+        table = conv = None
         if args.sensitivity:
             from forksim.compare.sensitivity import run_sensitivity
 
             table = run_sensitivity(suite, chosen, workers=workers, client=client,
                                     progress=not args.no_progress)
-        conv = None
         if args.convergence:
             from forksim.compare.convergence import summary
             from forksim.compare.convergence_runs import run_convergence
@@ -180,7 +179,7 @@ def main(argv: list[str]) -> int:
             for dt, scen, damper, err in conv_failed:
                 print(f"forksim compare: convergence ride failed at dt {dt:g} s: {scen}/{damper}: {err}",
                       file=sys.stderr)
-    paths = write_report(suite, args.out, sensitivity=table)
+    paths = write_report(suite, args.out, sensitivity=table, convergence=conv)
     failed = sum(r.error is not None for r in suite.runs)
     if args.json:
         data = (suite.to_dict() | ({"sensitivity": table.to_dict()} if table is not None else {})
@@ -199,7 +198,8 @@ def main(argv: list[str]) -> int:
             for row in table.rows:
                 print(f"  sensitivity: {row['input']} = {row['value']:g}: {len(row['changed'])} of "
                       f"{row['verdicts']} verdicts change")
-        print(f"report: {paths['html']}  (also {paths['markdown']}, {paths['json']})")
+        print(f"report: {paths['html']}  (also {paths['markdown']}, {paths['json']}"
+              + (f", the convergence table {out / TABLE_FILES[0]}" if conv is not None else "") + ")")
     # the whole report is written first (what was written stays); a failed ride or a failed metric
     # audit then makes the run's status 1, each with its line; a convergence ride that failed is a
     # finding of the table (its line above), not the comparison's failure

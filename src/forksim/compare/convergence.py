@@ -184,7 +184,8 @@ def write_table(cs: Sequence[Check], out_dir: str | pathlib.Path, meta: Mapping[
     outputs.write_text(paths["markdown"], markdown(cs, meta))
     # one check per line: a table of ~1000 rows stays readable and diffs line by line
     head = json.dumps({"meta": dict(meta or {}), "summary": summary(cs)}, allow_nan=False)[:-1]
-    rows = ",\n".join(json.dumps(c.to_dict(), allow_nan=False) for c in cs)
+    # the rows the summary counts: a metric that applies at no step (None at all three) is left out
+    rows = ",\n".join(json.dumps(c.to_dict(), allow_nan=False) for c in cs if any(v is not None for v in c.values))
     outputs.write_text(paths["json"], f'{head}, "checks": [\n{rows}\n]}}\n')
     return {k: str(v) for k, v in paths.items()}
 

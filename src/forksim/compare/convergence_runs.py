@@ -17,14 +17,16 @@ from typing import Any, Mapping, Sequence
 
 from forksim.compare.convergence import STEPS_S, checks, write_table
 
-#: The scenarios the table covers: impacts, where a peak or an event window can depend on the step
-#: (a climb's or a sprint's means converge at any step the ride can take).
-IMPACT_PREFIXES = ("edge-", "drop-")
+#: The scenarios the table covers: those whose course has one of these features, single hits whose
+#: peaks and event windows can depend on the step (a climb's or a sprint's means converge at any step
+#: the ride can take, and a rock garden is a rough course judged by its means).
+IMPACT_FEATURES = ("square_edge", "step_up", "step_down", "drop")
 
 
 def impact_scenarios(scens: Sequence) -> list:
-    """The edge and drop scenarios among `scens` (Scenario objects)."""
-    return [s for s in scens if s.name.startswith(IMPACT_PREFIXES)]
+    """The scenarios among `scens` (Scenario objects) whose course has an edge, a step or a drop
+    (IMPACT_FEATURES), whatever they are called."""
+    return [s for s in scens if any(f.kind in IMPACT_FEATURES for f in s.terrain_spec().features)]
 
 
 def cpu_time_s() -> float:

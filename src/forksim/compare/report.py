@@ -34,7 +34,7 @@ from forksim.compare.metrics import all_metrics, metric
 from forksim.compare.sensitivity import SensitivityResult
 from forksim.compare.stats import Stat
 from forksim.compare.suite import SuiteResult
-from forksim.compare.convergence import ABS_FLOOR, REL_TOL, failing_metrics, read_summary as read_convergence
+from forksim.compare.convergence import ABS_FLOOR, REL_TOL, TABLE_FILES, failing_metrics
 from forksim.metrics.event_windows import EVENT_WINDOW_MAX_S
 from forksim.metrics.events import STILL_LABEL, STILL_MEANING
 from forksim.metrics.filters import PEAK_ACCEL_CFC
@@ -236,13 +236,15 @@ SENSITIVITY_LISTED = 8
 REPORT_FILES = ("report.html", "report.md", "results.json", "figures")
 
 
-def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity=None) -> dict[str, str]:
+def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity=None,
+                 convergence: dict | None = None) -> dict[str, str]:
     """Write report.html, report.md (+ figures/) and results.json into out_dir; return their paths.
 
     sensitivity: a forksim.compare.sensitivity.SensitivityResult to show (forksim compare
-    --sensitivity). The convergence table (forksim compare --convergence, or
-    benchmarks/bench_convergence.py) is linked when it was written into out_dir, and the verdicts
-    resting on its failing metrics are marked (STEP_MARK; `step_sensitive` in results.json).
+    --sensitivity). convergence: the summary (forksim.compare.convergence.summary) of the
+    convergence table this run wrote into out_dir (forksim compare --convergence): the report links
+    the table and marks the verdicts resting on its failing metrics (STEP_MARK; `step_sensitive` in
+    results.json). Only this run's table: a table another run left in the folder is not read.
 
     out_dir is checked as `forksim compare --out` checks it, before anything is made
     (forksim.outputs.output_dir with REPORT_FILES: a folder holding a report.md, results.json, ...
@@ -253,6 +255,10 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
                         f"returns), got {type(suite).__name__}")
     if not isinstance(out_dir, (str, os.PathLike)):
         raise TypeError(f"write_report: out_dir must be a folder path (str or os.PathLike), got {out_dir!r}")
+    if convergence is not None and not (isinstance(convergence, dict) and {"checked", "failed", "failures",
+                                                                         "rel_tol"} <= set(convergence)):
+        raise TypeError("write_report: convergence must be a convergence table's summary "
+                        "(forksim.compare.convergence.summary) or None")
     if sensitivity is not None and not isinstance(sensitivity, SensitivityResult):
         raise TypeError(f"write_report: sensitivity must be a forksim.compare.sensitivity.SensitivityResult "
                         f"or None, got {type(sensitivity).__name__}")
@@ -294,7 +300,7 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
          f"executor: {meta.get('executor', '?')} ({meta.get('workers', '?')} workers); "
          f"wall time: {meta.get('wall_s', float('nan')):.1f} s.")
 
-    conv = read_convergence(out)
+    conv = convergence
     moving = failing_metrics(conv)
     marked = sum(v["verdict"] in ("win", "lose") and step_sensitive(v, moving) for v in suite.verdicts)
 
@@ -448,15 +454,15 @@ def write_report(suite: SuiteResult, out_dir: str | pathlib.Path, *, sensitivity
     if conv is not None:
         linked(f"{conv['checked'] - conv['failed']} of {conv['checked']} metrics of the edge and drop scenarios "
                f"agree at the ride's 1 ms step with 0.5 ms and 0.25 ms within {100 * conv['rel_tol']:g} % (or "
-               "their unit's floor near zero; counts equal).", "The table", "convergence.md",
-               " (and convergence.json) lists each, failures first"
+               "their unit's floor near zero; counts equal).", "The table", TABLE_FILES[0],
+               f" (and {TABLE_FILES[1]}) lists each, failures first"
                + (f"; failing: {', '.join(sorted({f['metric'] for f in conv['failures']}))}; "
                   f"{marked} verdict(s) above rest on them ({STEP_MARK})." if conv["failures"] else "."))
     else:
-        para("No convergence table beside this report: forksim compare --convergence also rides the edge and "
-             "drop scenarios at 1, 0.5 and 0.25 ms, writes the table here and marks the verdicts that rest on "
-             "a metric the step moves. The release's own is docs/convergence.md in forksim's repository (its "
-             "summary: docs/compare.md, \"Convergence with the step\").")
+        para("Not run with this report: forksim compare --convergence also rides the edge and drop scenarios "
+             "at 1, 0.5 and 0.25 ms, writes the table here and marks the verdicts that rest on a metric the "
+             "step moves. The release's own is docs/convergence.md in forksim's repository (its summary: "
+             "docs/compare.md, \"Convergence with the step\").")
 
     section("Method check: the Wk weighting")
     para("Accelerations are weighted with Wk (ISO 2631-1:1997 Annex A) by FFT with the exact analogue "
@@ -518,6 +524,11 @@ def no_verdicts_text(suite: SuiteResult) -> str:
     if len(suite.dampers) == len(suite.subjects):
         return (f"No verdicts: the subjects ({', '.join(suite.subjects)}) rode with no other damper to be "
                 "judged against (a subject is not judged against another subject).")
+    if not any(D.opponents(sub, suite.dampers) for sub in suite.subjects):
+        return (f"No verdicts: an as-shipped subject is judged against the as-shipped dampers, a tuned one "
+                f"against the tuned sets and the rigid fork (docs/compare.md, \"Tuned against tuned\"); "
+                f"none of the subjects ({', '.join(suite.subjects)}) rode with one of its opponents "
+                f"(dampers: {rode}).")
     return ("No verdicts: no subject and opponent had a metric in common on a scenario that rode without "
             "failing (see the failed rides below).")
 

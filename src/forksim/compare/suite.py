@@ -13,6 +13,7 @@ Dask), with one progress bar. Metric definitions: docs/compare.md.
 
 from __future__ import annotations
 
+import numbers
 import os
 import time
 from dataclasses import dataclass, field
@@ -22,7 +23,7 @@ import numpy as np
 
 from forksim.compare import dampers as D
 from forksim.compare.metrics import Window, all_metrics, ride_metrics
-from forksim.compare.scenarios import Scenario
+from forksim.compare.scenarios import Scenario, scenario
 from forksim.compare.signals import Signals, event_traces, histograms, signals_from_telemetry
 from forksim.compare.stats import Stat, t_interval
 from forksim.compare.verdicts import verdict_counts, verdicts
@@ -228,8 +229,6 @@ def dyno_task(damper: str, params: Mapping[str, Any] | None = None):
 def check_seeds(seeds: Iterable[Any]) -> list[int]:
     """The suite's seeds as ints, each held to RideConfig's own rule for a seed (an integer >= 0);
     else a ParameterError naming the first bad one, before any ride."""
-    import numbers
-
     from forksim import schema
     from forksim.bike.config import RideConfig
 
@@ -270,7 +269,8 @@ def run_suite(scens: Sequence[Scenario], dampers: Sequence[str], seeds: Sequence
     """Every damper on every scenario and seed, and the dyno curves, on one executor.
 
     `ride` (a module-level function, so worker processes can import it) rides one task;
-    the default is the real ride. `params`: damper name -> params table, for the dampers that
+    the default is the real ride. `scens`: Scenario objects, or shipped names / scenario files.
+    `params`: damper name -> params table, for the dampers that
     ride with their own (the tuned sets, `linear-tuned`); the table travels with each task, so
     workers need no shared disk. Records come back in (scenario, damper, seed) order
     whatever order the executor finishes them in.
@@ -279,6 +279,11 @@ def run_suite(scens: Sequence[Scenario], dampers: Sequence[str], seeds: Sequence
 
     from forksim.parallel.executors import make_executor
 
+    if isinstance(seeds, numbers.Integral) or isinstance(dampers, str):
+        what = "seeds must be a sequence of ints (range(3), not 3)" if isinstance(seeds, numbers.Integral) \
+            else f"dampers must be a sequence of names (['{dampers}'], not '{dampers}')"
+        raise TypeError(f"run_suite: {what}")
+    scens = [scenario(s) if isinstance(s, str) else s for s in scens]   # a shipped name or a file, as the CLI
     seeds = check_seeds(seeds)
     if not scens or not dampers or not seeds:
         raise ParameterError("the suite needs at least one scenario, one damper and one seed")

@@ -552,10 +552,11 @@ class ForkCoupling:
                     else (math.inf, 0.0, 0.0))
         self._state_size = len(tuple(damper.state_names))
         self._sensing = isinstance(damper, SensingDamper)
-        #: A sensing damper without predict(): the law applied over each step (F, S, u: force
-        #: F + S (v_end - u)), checked against the end force it then reports (_check_switch)
-        self._watch_switch = self._sensing and not predicts(damper)
-        self._applied_law = (0.0, 0.0, 0.0)
+        #: A sensing damper: the end force the coupling set each step's law for (F, S, u: force
+        #: F + S (v_end - u) at the step's end), checked against the end force it then reports
+        #: (_check_switch)
+        self._watch_switch = self._sensing
+        self._end_law: tuple[float, float, float] | None = (0.0, 0.0, 0.0)
         self._switch_warned = False
         self._accel = None
         if accelerometer is not None:
@@ -676,8 +677,10 @@ class ForkCoupling:
         """set_force's arithmetic, through the spring's Python members. Returns the spring force."""
         fs, k = self._spring_at(x, time_s)
         fb, kb = bumper_law(x, *self._bp)
+        self._end_law = None
         fd, s, u = self._prediction(x, v, time_s)
-        self._applied_law = (fd, s, u)
+        if self._end_law is None:           # no trapezoid: the law applied is the end force's
+            self._end_law = (fd, s, u)
         dt = self._dt
         d_other = self._base_damping + s + (max(k, 0.0) + kb + self._damper_k) * dt
         load = self.applied_load_n
@@ -712,6 +715,7 @@ class ForkCoupling:
         fd, s = got
         if crossing:
             return fd, float(chord(fd, u, fv, v)), u
+        self._end_law = (fd, s, u)          # the predicted end force, before the trapezoid's mean
         fd, s = trapezoid(self._damper_force, fd, s)
         return float(fd), float(s), u
 
@@ -756,14 +760,16 @@ class ForkCoupling:
             self._check_switch(v, t)
 
     def _check_switch(self, v: float, time_s: float) -> None:
-        """Warn once a ride where a sensing damper without predict() reports an end force far from
-        the one the step applied (its last step's force linearised to this step's end rate: exact
-        for a damper that keeps its law, to second order in the rate change for a curved one). A
-        law switched in sense() is the law of that step's advance(), while the step's force was set
-        before it: the row then logs a force no step applied (docs/fork.md, section 4, Sensing)."""
-        fd, s, u = self._applied_law
+        """Warn once a ride where a sensing damper reports an end force far above the one the
+        step's law set for its end (the last step's force, or the predicted one, linearised to this
+        step's end rate: exact for a damper that keeps its law, to second order in the rate change
+        for a curved one). A law switched in sense() is the law of that step's advance(), while the
+        step's force was set before it: the row then logs a force no step applied, and a peak reads
+        it (docs/fork.md, section 4, Sensing). A switch that lowers the force (a lockout opening)
+        logs less than was applied and inflates no peak: not warned."""
+        fd, s, u = self._end_law
         applied = fd + s * (v - u)
-        gap = abs(self._damper_force - applied)
+        gap = abs(self._damper_force) - abs(applied)
         # chosen: half the applied force and at least 200 N (2/3 of the fork's static load): a
         # curved law's second-order term stays far below that over one step of a ride
         if not self._switch_warned and gap > max(0.5 * abs(applied), 200.0):

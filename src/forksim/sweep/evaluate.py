@@ -48,17 +48,22 @@ def _nested_params(cls: type, fields: dict[str, Any]):
 
 
 def damper_params(d: dict[str, Any]):
-    """(spec, params object) for a config's damper section; ParameterError on a bad value."""
+    """(spec, params object) for a config's damper section; ParameterError on a bad value, named by
+    its path in the configuration (`damper.damping_n_s_m`, `damper.cn.preload_n`)."""
     spec = d["spec"]
     fields = {k: v for k, v in d.items() if k != "spec"}
-    if spec in AUTO_SPECS:
-        from forksim.damper.params import params_from_dict
-        return spec, params_from_dict(fields, source="damper")
-    cls = type(passive_class(spec)().params)
     try:
+        if spec in AUTO_SPECS:
+            from forksim.damper.params import params_from_dict
+            return spec, params_from_dict(fields, source="damper")
+        cls = type(passive_class(spec)().params)
         return spec, passive_class(spec)(_nested_params(cls, fields)).params
     except TypeError as e:
         raise ParameterError(f"damper '{spec}': {e}") from None
+    except ParameterError as e:
+        if e.key is None or e.problem is None:
+            raise
+        raise ParameterError(key=f"damper.{e.key}", problem=e.problem) from None
 
 
 def make_damper(d: dict[str, Any]):
