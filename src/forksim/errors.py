@@ -107,13 +107,17 @@ class SimulationDiverged(ForksimError):
     simulated before the failure, for diagnosis (the ride sets it). damper and damper_force_n:
     the fork's damper (its spec, `mypkg.dampers:MyDamper`) and the last force it gave, when the
     ride's fork ran away (a damper whose force has the wrong sign or size drives the fork out of
-    its travel before any number is non-finite): the one line names them."""
+    its travel before any number is non-finite): the one line names them. log_path: where the ride's
+    log of the steps before the failure was kept (`logs/x.partial.mcap`), None when it wrote none
+    (the CLI names it on stdout, so the line does not)."""
 
     def __init__(self, time_s: float, cause: str, component: str | None = None, *, telemetry=None,
-                 damper: str | None = None, damper_force_n: float | None = None):
+                 damper: str | None = None, damper_force_n: float | None = None,
+                 log_path: str | os.PathLike | None = None):
         self.time_s, self.cause, self.component = time_s, cause, component
         self.telemetry = telemetry
         self.damper, self.damper_force_n = damper, damper_force_n
+        self.log_path = None if log_path is None else str(log_path)
         super().__init__(self._message())
 
     def _message(self) -> str:

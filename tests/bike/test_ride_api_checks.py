@@ -98,3 +98,17 @@ def test_a_sign_flipped_damper_is_named_with_its_last_force_when_the_fork_runs_a
 def test_a_crash_and_a_damper_divergence_name_no_runaway_damper():
     e = SimulationDiverged(1.0, "force_n() is 1e12 N", component="damper")
     assert e.damper is None and "whose last force" not in str(e)
+
+
+def test_a_diverged_ride_says_where_its_partial_log_went(tmp_path):
+    path = tmp_path / "runaway.mcap"
+    with pytest.raises(SimulationDiverged) as caught:
+        run_ride(RideConfig(terrain="square-edges", fork=f"{__name__}:SignFlip", duration_s=2.0),
+                 log_path=path, progress=False)
+    e = caught.value
+    assert e.log_path == str(partial_path(path))
+    log = forksim.log.read(e.log_path)       # the log it names is there and reads
+    assert log.completion.outcome == "diverged" and log.channels["/fork"]["t_s"][-1] <= e.time_s
+    with pytest.raises(SimulationDiverged) as unlogged:
+        run_ride(RideConfig(terrain="square-edges", fork=f"{__name__}:SignFlip", duration_s=2.0), progress=False)
+    assert unlogged.value.log_path is None

@@ -176,7 +176,8 @@ class RideRun:
             if exc.component in RUNAWAY_COMPONENTS and not isinstance(exc, RiderCrashed):
                 forces = tel["/fork"]["damper_force_n"]
                 named = dict(damper=config.fork, damper_force_n=float(forces[-1]) if forces.size else None)
-            raise type(exc)(exc.time_s, exc.cause, exc.component, telemetry=tel, **named) from None
+            kept = writer.path if writer is not None and writer.path.exists() else None
+            raise type(exc)(exc.time_s, exc.cause, exc.component, telemetry=tel, log_path=kept, **named) from None
         except DamperError as exc:
             n_done = self._n_before(exc.time_s)
             tel = self._telemetry(n_done)
