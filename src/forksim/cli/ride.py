@@ -17,6 +17,7 @@ RANGE_FLAGS = {"start_x_m": "--start-x-m", "travel_m": "--travel-mm"}
 
 
 def _parser():
+    from forksim import schema
     from forksim.bike.config import POSTURES, RideConfig
 
     d = RideConfig()
@@ -49,8 +50,8 @@ def _parser():
     ap.add_argument("--sag", type=bounded("sag_fraction"), default=d.sag_fraction,
                     help=f"sag fraction of travel (default {d.sag_fraction:g})")
     ap.add_argument("--rider-mass-kg", type=bounded("rider_mass_kg"), default=d.rider_mass_kg,
-                    help=f"rider mass: the rider model's masses and the air spring's sag setup scale with it "
-                         f"(default {d.rider_mass_kg:g})")
+                    help=f"rider mass, {schema.rule_of(RideConfig, 'rider_mass_kg').bounds_text()} kg: the rider "
+                         f"model's masses and the spring's sag setup scale with it (default {d.rider_mass_kg:g})")
     ap.add_argument("--spring", choices=("air", "coil"), default=d.spring, help=f"main spring (default {d.spring})")
     ap.add_argument("--fork-friction-n", type=bounded("fork_friction_n"), default=d.fork_friction_n,
                     help=f"fork seal + bushing sliding friction; break-out is 1.6 times it (default {d.fork_friction_n:g})")
