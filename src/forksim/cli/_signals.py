@@ -3,10 +3,16 @@
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
+import threading
 
 from forksim.errors import Interrupted
+
+#: How soon a signal swallowed by a C callback is delivered again (chosen: long enough for the
+#: callback to have returned, short against a person waiting on Ctrl-C).
+REDELIVER_S = 0.05
 
 #: Signals that end the command the way Ctrl-C does, exit status 128 + signum.
 SIGNALS = tuple(s for s in (signal.SIGINT, getattr(signal, "SIGTERM", None), getattr(signal, "SIGHUP", None)) if s)
@@ -36,17 +42,30 @@ class FirstSignalRaises:
 
     def __init__(self) -> None:
         self.raised: BaseException | None = None
+        #: An interrupt a C callback swallowed, until its redelivered signal raises again (the
+        #: verb's exit status is still the interrupt's if it returns first)
+        self.pending: BaseException | None = None
         self.closed = False         # the verb has returned: later signals are dropped
 
     def __call__(self, signum, frame):
         if self.raised is not None or self.closed:
             return
         self.raised = KeyboardInterrupt() if signum == signal.SIGINT else Interrupted(signum)
+        self.pending = None
         raise self.raised
 
     def swallowed(self, unraisable) -> None:
         """sys.unraisablehook while the verb runs: the interrupt raised inside a destructor or a C
-        callback (llvmlite's, mid-compile) is swallowed there and printed as "Exception ignored";
-        keep it quiet, the verb still ends as interrupted (forksim.cli.main._exit_status)."""
+        callback (llvmlite's, as a ride loads its compiled kernels) is swallowed there and printed
+        as "Exception ignored". Keep it quiet and deliver the signal again shortly, from a timer
+        thread, so that it raises in the verb's own code, which then closes what is open and stops;
+        else the work would run on to its end (a 30-minute ride) and only its exit status would say
+        it was interrupted (forksim.cli.main._exit_status still raises it at the end)."""
         if unraisable.exc_value is not self.raised or self.raised is None:
             sys.__unraisablehook__(unraisable)
+            return
+        signum = self.raised.signum if isinstance(self.raised, Interrupted) else signal.SIGINT
+        self.pending, self.raised = self.raised, None      # re-armed: the redelivered signal raises
+        timer = threading.Timer(REDELIVER_S, os.kill, (os.getpid(), signum))
+        timer.daemon = True
+        timer.start()

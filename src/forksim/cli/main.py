@@ -216,14 +216,15 @@ def _exit_status(verb: str, argv: list[str], handler: FirstSignalRaises | None =
             with _warnings_as_lines(verb), _stdout_named():
                 mod = importlib.import_module(f"forksim.cli.{verb}")   # a signal during its imports is caught too
                 code = int(mod.main(argv) or 0)
-                if handler is not None and handler.raised is not None:
-                    raise handler.raised    # the interrupt was swallowed on its way (a destructor, a callback)
+                swallowed = handler and (handler.raised or handler.pending)
+                if swallowed:
+                    raise swallowed         # the interrupt was swallowed on its way (a destructor, a callback)
                 sys.stdout.flush()      # a failure names stdout (_NamedStdout)
             return code
         except (ForksimError, OSError, KeyboardInterrupt, SystemExit):
             raise
         except Exception as exc:
-            interrupt = _interrupt_in(exc) or (handler.raised if handler is not None else None)
+            interrupt = _interrupt_in(exc) or (handler and (handler.raised or handler.pending))
             if interrupt is not None:
                 raise interrupt from None
             damaged = _kernel_cache_damage(exc)
