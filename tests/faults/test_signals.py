@@ -98,7 +98,12 @@ def _ready(argv, d):
     if argv[0] == "ride" and "--out" in argv:
         return lambda: partial_path(d / "ride.mcap").exists()
     if argv[0] == "sweep":
-        return lambda: any((d / "sw").rglob("*.json"))
+        def cached() -> bool:
+            try:
+                return any((d / "sw").rglob("*.json"))
+            except FileNotFoundError:   # a folder check before the work makes the folder and removes it
+                return False
+        return cached
     return None
 
 
