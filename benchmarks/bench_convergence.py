@@ -32,14 +32,11 @@ FINER_STEPS_S = (1e-3, 5e-4, 2.5e-4, 1.25e-4, 6.25e-5)
 def convergence(scenario_names, dampers, *, seed: int = 0, workers: int = 1, out: str | None = None):
     """The table's checks, its run's meta and the failed rides (forksim.compare.convergence_runs),
     written into `out` when given."""
-    import tempfile
-
     from forksim.compare.convergence_runs import run_convergence
     from forksim.compare.scenarios import scenario
 
-    with tempfile.TemporaryDirectory() as tmp:
-        cs, meta, failed, _ = run_convergence([scenario(n) for n in scenario_names], dampers, seed,
-                                              out or tmp, workers=workers, progress=False)
+    cs, meta, failed, _ = run_convergence([scenario(n) for n in scenario_names], dampers, seed, out,
+                                          workers=workers, progress=False)
     return cs, meta, failed
 
 

@@ -63,8 +63,8 @@ def run_convergence(scens: Sequence, dampers: Sequence[str], seed: int, out_dir,
                     params: Mapping[str, Any] | None = None, workers: int = 1, dask_address: str | None = None,
                     client: Any = None, progress: bool = True) -> tuple[list, dict, list, dict]:
     """Ride every damper on the impact scenarios among `scens` at the table's steps, apply its rule
-    and write the table into out_dir: (checks, meta, failed rides as (dt, scenario, damper, error),
-    the files written)."""
+    and write the table into out_dir (None: nowhere): (checks, meta, failed rides as (dt, scenario,
+    damper, error), the files written, {} for none)."""
     from forksim.compare.metrics import all_metrics
 
     t0, c0 = time.perf_counter(), cpu_time_s()
@@ -75,4 +75,4 @@ def run_convergence(scens: Sequence, dampers: Sequence[str], seed: int, out_dir,
     failed = sorted({(dt, r.scenario, r.damper, r.error) for dt, rs in records.items() for r in rs if r.error})
     meta = {"seed": seed, "rides": sum(len(v) for v in records.values()), "workers": workers,
             "wall_s": round(time.perf_counter() - t0, 1), "cpu_s": round(cpu_time_s() - c0, 1)}
-    return cs, meta, failed, write_table(cs, out_dir, meta)
+    return cs, meta, failed, (write_table(cs, out_dir, meta) if out_dir is not None else {})
